@@ -88,24 +88,30 @@ def start_bringup(processes, tmp_path, *args):
     return proc
 
 
-def test_sim_bringup_steers_to_the_goal_records_every_topic_and_replays_to_same_metrics(
-        processes, tmp_path):
-    proc = start_bringup(processes, tmp_path, '--backend', 'sim', '--real-time-factor', '2')
-    steer = tool('trident_gait', 'steer', '--goal', '0', '0.14', '--timeout', '40')
+def steer_and_check_the_bag(processes, tmp_path, proc, goal=(0.0, 0.14)) -> dict[str, list]:
+    """Steer to ``goal`` [m], stop the bringup; check the bag holds every topic and the goal."""
+    steer = tool('trident_gait', 'steer', '--goal', *map(str, goal), '--timeout', '40')
     assert steer.returncode == 0, steer.stdout + steer.stderr
     assert 'steer: reached' in steer.stdout
     second = tool('trident_bringup', 'bringup', '--backend', 'sim')
     assert second.returncode == 1 and 'already serves /trident/enable' in second.stderr
     stop_bringup(processes, proc, signal.SIGTERM)
 
-    bag = tmp_path / 'bag'
-    got = bag_messages(bag)
+    got = bag_messages(tmp_path / 'bag')
     expected = BACKEND_TOPICS | GAIT_TOPICS | MOCAP_TOPICS
     assert expected <= set(got)
     assert all(got[t] for t in expected), {t: len(got[t]) for t in expected}
     assert_disabled_while_backend_ran(got[names.MOTOR_STATE])
     head = got[names.HEAD_POSE][-1].pose.position
-    assert math.hypot(head.x, head.y - 0.14) < 0.06
+    assert math.hypot(head.x - goal[0], head.y - goal[1]) < 0.06
+    return got
+
+
+def test_sim_bringup_steers_to_the_goal_records_every_topic_and_replays_to_same_metrics(
+        processes, tmp_path):
+    proc = start_bringup(processes, tmp_path, '--backend', 'sim', '--real-time-factor', '2')
+    got = steer_and_check_the_bag(processes, tmp_path, proc)
+    bag = tmp_path / 'bag'
     live = got[names.JUMP_METRICS]
     assert len(live) >= 1
 
@@ -146,22 +152,20 @@ def analyse(bag: pathlib.Path, out: pathlib.Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
-def test_emulator_bringup_runs_pulses_over_a_pty_through_the_driver(processes, tmp_path):
+def test_emulator_bringup_steers_to_the_goal_over_a_pty_through_the_driver(
+        processes, tmp_path):
     link = tmp_path / 'teensy'
     link.symlink_to(tmp_path / 'gone')  # left behind by a killed emulator
     proc = start_bringup(processes, tmp_path, '--backend', 'emulator', '--port', str(link))
     assert link.is_symlink() and pathlib.Path(link.resolve()).name.isdigit()  # /dev/pts/N
-    gait = tool('trident_gait', 'set_gait', 'vertical', '--pulses', '2')
-    assert gait.returncode == 0, gait.stdout + gait.stderr
-    time.sleep(5.0)  # two pulses at 1.3 Hz, each well under a second
-    stop_bringup(processes, proc)
+    got = steer_and_check_the_bag(processes, tmp_path, proc)
 
-    got = bag_messages(tmp_path / 'bag')
-    assert BACKEND_TOPICS | GAIT_TOPICS <= set(got)
+    # the pulses went over the pty: the driver reported each one done, from firmware telemetry
     done = {m.id for m in got[names.PULSE_STATUS] if m.state == 4}  # PulseStatus.DONE
     sent = {m.id for m in got[names.GAIT_PULSE]}
-    assert len(sent) == 2 and done == sent, (tmp_path / 'logs' / 'gait_node.log').read_text()
+    assert len(sent) >= 2 and done == sent, (tmp_path / 'logs' / 'gait_node.log').read_text()
     gamma1 = [m.position[0] for m in got[names.JOINT_STATES]]
-    assert max(abs(g) for g in gamma1) > 0.5  # the joints really moved (gamma_max 90 deg)
+    assert max(abs(g) for g in gamma1) > 0.5  # the joints really moved
     assert [m.name for m in got[names.JOINT_STATES][:1]] == [list(names.JOINT_NAMES)]
-    assert_disabled_while_backend_ran(got[names.MOTOR_STATE])
+    assert len(got[names.JUMP_METRICS]) >= 2  # the mocap node saw the emulated jumps
+    assert not link.is_symlink()  # the emulator removed its pty link on the way out

@@ -9,6 +9,7 @@
 
   <depend>rclpy</depend>
   <depend>trident_msgs</depend>
+  <depend>builtin_interfaces</depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -15,8 +15,10 @@ from trident_bringup.description import (
     BringupOptions,
     DescriptionError,
     describe,
+    published_topics,
 )
 from trident_bringup.launcher import command_line
+from trident_common import names
 
 LAUNCH_FILE = pathlib.Path(__file__).resolve().parents[1] / 'launch' / 'trident.launch.py'
 
@@ -41,11 +43,19 @@ def test_backend_argument_swaps_only_the_backend():
 
 def test_emulator_backend_links_the_pty_where_the_driver_opens_it():
     emu, driver = describe(BringupOptions(backend=Backend.EMULATOR))[:2]
-    assert emu.arguments == ('--link', EMULATOR_PORT) and emu.ready_file == EMULATOR_PORT
+    assert emu.arguments == ('--link', EMULATOR_PORT, '--mocap')
+    assert emu.ready_file == EMULATOR_PORT
     assert not emu.is_ros_node and emu.ros_arguments() == []
     assert driver.parameters['port'] == EMULATOR_PORT
     robot = describe(BringupOptions(backend=Backend.ROBOT, port='/dev/ttyACM3'))[0]
     assert robot.parameters['port'] == '/dev/ttyACM3'
+
+
+def test_the_recorder_waits_for_markers_from_the_sim_and_the_emulator_not_the_robot():
+    marker_sources = [b for b in Backend
+                      if names.MOCAP_MARKERS in published_topics(BringupOptions(backend=b))]
+    assert marker_sources == [Backend.SIM, Backend.EMULATOR]
+    assert names.HEAD_POSE in published_topics(BringupOptions(backend=Backend.ROBOT))
 
 
 def test_record_adds_the_recorder_with_its_bag_folder():

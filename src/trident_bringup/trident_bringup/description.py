@@ -190,8 +190,9 @@ def describe(options: BringupOptions) -> list[NodeSpec]:
         port = options.port or (EMULATOR_PORT if options.backend is Backend.EMULATOR
                                 else DEFAULT_PORT)
         if options.backend is Backend.EMULATOR:
+            # --mocap: the emulator also stands in for the Vicon bridge (head markers)
             specs.append(NodeSpec('trident_driver', 'teensy_emulator', '',
-                                  arguments=('--link', port), ready_file=port))
+                                  arguments=('--link', port, '--mocap'), ready_file=port))
         driver_yaml = share_file('trident_driver', 'config', 'driver.yaml')
         specs.append(NodeSpec('trident_driver', 'driver_node', 'trident_driver',
                               (driver_yaml, config), {
@@ -211,5 +212,5 @@ def published_topics(options: BringupOptions) -> tuple[str, ...]:
     """Return the topics the described nodes publish (the recorder waits to be on all)."""
     topics = (names.JOINT_STATES, names.MOTOR_STATE, names.PULSE_STATUS, names.DIAGNOSTICS,
               names.HEAD_POSE, names.JUMP_METRICS, names.GAIT_PULSE, names.GAIT_STATE)
-    # only the sim has motion capture; on the robot the Vicon bridge publishes the markers
-    return topics + ((names.MOCAP_MARKERS,) if options.backend is Backend.SIM else ())
+    # On the robot the lab's Vicon bridge publishes the markers, not a described node.
+    return topics + (() if options.backend is Backend.ROBOT else (names.MOCAP_MARKERS,))

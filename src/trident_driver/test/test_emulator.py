@@ -8,6 +8,8 @@ import sys
 import time
 import tty
 
+import pytest
+
 from trident_driver.framing import Deframer
 from trident_driver.messages import Hello, Telemetry, Version, decode, encode
 
@@ -50,3 +52,39 @@ def test_emulator_refuses_a_missing_tty_with_a_clear_message(tmp_path):
                           capture_output=True, text=True, timeout=30)
     assert proc.returncode == 2
     assert f'cannot attach to {missing}' in proc.stderr
+
+
+def test_emulator_mocap_publishes_the_plants_head_markers_at_100_hz_in_wall_time(
+        processes, make_node, executor, spin, tmp_path):
+    import numpy as np
+
+    from trident_common import names, qos
+    from trident_common.frames import wall_to_world
+    from trident_msgs.msg import MarkerSet
+    from trident_sim.markers import marker_positions_wall
+
+    node = make_node('emulator_mocap_test')
+    executor.add_node(node)
+    frames = []
+    node.create_subscription(MarkerSet, names.MOCAP_MARKERS, frames.append, qos.TELEMETRY)
+    link = tmp_path / 'tty'
+    proc = processes.start('trident_driver', 'teensy_emulator', '--link', str(link), '--mocap')
+    assert spin(executor, lambda: len(frames) >= 150, 20.0), processes.output(proc)
+    received = time.time()
+    assert link.is_symlink()  # the pty appears once the markers flow
+
+    numbers = [m.frame_number for m in frames]
+    assert numbers == list(range(numbers[0], numbers[0] + len(numbers)))  # none lost
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in frames])
+    assert np.median(np.diff(stamps)) == pytest.approx(0.01, abs=1e-4)  # 100 Hz
+    assert abs(stamps[-1] - received) < 0.5  # the system clock, as the driver stamps
+    # the plant hangs straight at the wall origin: the markers of head (0, 0), theta1 -90 deg
+    expected = wall_to_world(marker_positions_wall(np.zeros(2), -np.pi / 2))
+    last = frames[-1]
+    assert last.header.frame_id == names.FRAME_WORLD and list(last.names) == list(
+        names.HEAD_MARKERS)
+    got = np.array([[p.x, p.y, p.z] for p in last.positions])
+    np.testing.assert_allclose(got, expected, atol=1e-9)
+    proc.terminate()
+    assert proc.wait(10) == 0, processes.output(proc)
+    assert not link.is_symlink()  # the port vanished with the emulator

@@ -2,11 +2,14 @@
 
 Creates a pty (printing ``PTY <path>``; with ``--link`` also a stable symlink to it, printing
 ``LINK <path>``) or attaches to an existing tty, then runs :class:`~trident_driver.firmware.
-Firmware` at 1 kHz. Not a ROS node: it speaks only the serial protocol.
+Firmware` at 1 kHz. It speaks only the serial protocol; with ``--mocap`` it also stands in
+for the Vicon bridge and publishes the plant's head markers (:mod:`~trident_driver.emulator_vicon`,
+the only part that uses rclpy).
 """
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from dataclasses import dataclass
 import os
 import random
@@ -16,10 +19,14 @@ import sys
 import time
 import tty
 
+from trident_common import names
 from trident_driver.firmware import TICK, Firmware, FirmwareSpec
 from trident_driver.framing import Deframer, cobs_decode, cobs_encode
 from trident_driver.messages import MESSAGES, PROTOCOL_VERSION, MsgType
 from trident_sim.params import ParamError, load_params
+from trident_sim.plant import HybridPlant
+
+TickObserver = Callable[[HybridPlant, float], None]  # (plant, tick due on time.monotonic())
 
 MAX_BACKLOG = 64 * 1024  # [bytes] unsent output kept when the host does not read; then dropped
 OVERRUN = 0.1  # [s] behind real time beyond which the loop skips ahead instead of catching up
@@ -94,8 +101,10 @@ class Emulator:
     """Real-time loop: read host bytes, tick the firmware at 1 kHz, write with faults."""
 
     def __init__(self, firmware: Firmware, terminal: Terminal, faults: Faults,
-                 seed: int = 0, verbose: bool = False) -> None:
+                 seed: int = 0, verbose: bool = False,
+                 observer: TickObserver | None = None) -> None:
         self.firmware = firmware
+        self.observer = observer
         self.verbose = verbose
         self.terminal = terminal
         self.faults = faults
@@ -137,13 +146,18 @@ class Emulator:
                 self.overruns += 1
                 next_tick = now
             while now >= next_tick:
-                self.firmware.tick()
+                self._tick(next_tick)
                 self._queue(self.firmware.take_output(), now)
                 next_tick += TICK
             if self.firmware.session and self._session_t0 is None:
                 self._session_t0 = now
             if not stalled:
                 self._write(now)
+
+    def _tick(self, due: float) -> None:
+        self.firmware.tick()
+        if self.observer is not None:
+            self.observer(self.firmware.plant, due)
 
     def _read(self) -> None:
         try:
@@ -227,7 +241,7 @@ class Emulator:
         self.deframer.reset()
         end = time.monotonic() + duration
         while time.monotonic() < end:
-            self.firmware.tick()
+            self._tick(time.monotonic())
             self.firmware.take_output()
             time.sleep(TICK)
         self.terminal.open()
@@ -246,6 +260,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--duration', type=float, default=0.0, help='[s] stop after, 0 = never')
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--verbose', action='store_true', help='print host commands to stderr')
+    p.add_argument('--mocap', action='store_true',
+                   help='also publish the head markers at 100 Hz as the Vicon bridge would '
+                   '(ROS_DOMAIN_ID from the environment)')
     g = p.add_argument_group('fault injection')
     g.add_argument('--drop-rate', type=float, default=0.0, help='probability per byte')
     g.add_argument('--corrupt-rate', type=float, default=0.0, help='bad CRC, per frame')
@@ -279,13 +296,21 @@ def main(args: list[str] | None = None) -> int:
     faults = Faults(opts.drop_rate, opts.corrupt_rate, opts.truncate_rate, opts.garbage_every,
                     opts.garbage_bytes, chunk, opts.chunk_interval, opts.stall_at,
                     opts.stall_for, opts.disconnect_at, opts.disconnect_for, opts.repeat_every)
+    vicon = None
+    if opts.mocap:  # before the pty appears, so a ready link means the markers are flowing
+        from trident_driver.emulator_vicon import ViconStandIn  # rclpy only when asked
+        vicon = ViconStandIn()
+        print(f'MOCAP {names.MOCAP_MARKERS}', flush=True)
     terminal = Terminal(opts.link, opts.attach)
     try:
         terminal.open()
     except EmulatorError as err:
         print(f'teensy_emulator: {err}', file=sys.stderr)
+        if vicon is not None:
+            vicon.close()
         return 2
-    emulator = Emulator(firmware, terminal, faults, opts.seed, opts.verbose)
+    emulator = Emulator(firmware, terminal, faults, opts.seed, opts.verbose,
+                        vicon.on_tick if vicon else None)
 
     def stop(_sig: int, _frame: object) -> None:
         emulator.running = False
@@ -298,6 +323,8 @@ def main(args: list[str] | None = None) -> int:
         pass
     finally:
         terminal.close()
+        if vicon is not None:
+            vicon.close()
     return 0
 
 

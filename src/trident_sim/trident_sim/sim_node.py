@@ -12,7 +12,6 @@ import time
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.duration import Duration
@@ -24,11 +23,12 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
 from trident_common import names, qos
-from trident_common.convert import pulse_from_msg
+from trident_common.convert import pulse_from_msg, stamp_from_ns, stamp_from_seconds
 from trident_common.frames import WALL_TILT
 from trident_common.shutdown import init_keeping_context
 from trident_msgs.msg import GaitPulse, MarkerSet, MotorState, PulseStatus
 from trident_sim.backend import SimBackend, StatusEvent, start_state
+from trident_sim.marker_msg import MarkerSetBuilder
 from trident_sim.markers import MarkerConfig, MarkerFrame, MarkerSource
 from trident_sim.params import ParamError, RobotParams, load_params
 
@@ -44,11 +44,6 @@ SHUTDOWN_ACK_TIMEOUT = 0.5  # [s] wait for readers to acknowledge the final moto
 def _range(text: str, lo: float, hi: float, read_only: bool = False) -> ParameterDescriptor:
     return ParameterDescriptor(description=text, read_only=read_only, floating_point_range=[
         FloatingPointRange(from_value=lo, to_value=hi, step=0.0)])
-
-
-def _stamp(t: float) -> Time:
-    ns = int(round(t * 1e9))
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 class SimNode(Node):
@@ -77,9 +72,7 @@ class SimNode(Node):
         self._joint_msg = JointState(name=list(names.JOINT_NAMES))
         self._motor_msg = MotorState()
         self._clock_msg = Clock()
-        self._marker_msg = MarkerSet(names=list(names.HEAD_MARKERS),
-                                     positions=[Point() for _ in names.HEAD_MARKERS])
-        self._marker_msg.header.frame_id = names.FRAME_WORLD
+        self._marker_msg = MarkerSetBuilder()
         self._joint_pub = self.create_publisher(JointState, names.JOINT_STATES, qos.TELEMETRY)
         self._motor_pub = self.create_publisher(MotorState, names.MOTOR_STATE, qos.TELEMETRY)
         self._status_pub = self.create_publisher(PulseStatus, names.PULSE_STATUS, qos.COMMAND)
@@ -250,10 +243,10 @@ class SimNode(Node):
         time onto the anchor keeps the stamps evenly spaced at the telemetry rate.
         """
         if self._clock_on:
-            return _stamp(t)
+            return stamp_from_seconds(t)
         tick0 = self._anchor[1]
-        ns = self._anchor_ros + round((t - tick0 * self._backend.dt) / self._rtf * 1e9)
-        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        return stamp_from_ns(
+            self._anchor_ros + round((t - tick0 * self._backend.dt) / self._rtf * 1e9))
 
     def _now(self) -> Time:
         return self._stamp_at(self._backend.t)
@@ -283,13 +276,7 @@ class SimNode(Node):
         self._motor_pub.publish(msg)
 
     def _publish_markers(self, frame: MarkerFrame) -> None:
-        msg = self._marker_msg
-        msg.frame_number = frame.frame_number & 0xFFFFFFFF
-        for point, (x, y, z) in zip(msg.positions, frame.positions, strict=True):
-            point.x, point.y, point.z = x, y, z
-        msg.occluded = frame.occluded
-        msg.header.stamp = self._stamp_at(frame.t)
-        self._marker_pub.publish(msg)
+        self._marker_pub.publish(self._marker_msg.build(frame, self._stamp_at(frame.t)))
 
     def _publish_status(self, events: list[StatusEvent]) -> None:
         for event in events:
