@@ -21,7 +21,7 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -36,6 +36,7 @@ from trident_gait.displacement import (
     default_table_path,
     load_table,
 )
+from trident_gait.executor import InlineGroupExecutor
 from trident_gait.planner import PlanError, PlannerConfig, Point, Rect
 from trident_gait.regimes import (
     MAX_PULSE_RATE,
@@ -124,7 +125,7 @@ class GaitNode(Node):
         self._last_rise = math.nan
         self._last_state = 0.0
 
-        io = MutuallyExclusiveCallbackGroup()
+        self.io = io = MutuallyExclusiveCallbackGroup()  # inputs + timer: run inline
         # Only the newest head pose and motor state matter: depth 1 (otherwise as TELEMETRY) so a
         # busy node skips a backlog of 100-1000 Hz samples instead of working through it late.
         latest = copy.copy(qos.TELEMETRY)
@@ -427,12 +428,12 @@ class GaitNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    """Run the gait node (multi-threaded so steering goals do not block the subscriptions)."""
+    """Run the gait node; steering goals get worker threads so they do not block the inputs."""
     # Ctrl-C raises KeyboardInterrupt in the spinning thread; rclpy's own handler would shut
     # the context down under the worker threads (RCLError from the wait set).
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = GaitNode()
-    executor = MultiThreadedExecutor(num_threads=8)
+    executor = InlineGroupExecutor(node.io)
     try:
         rclpy.spin(node, executor=executor)
     except (KeyboardInterrupt, ExternalShutdownException):
