@@ -269,6 +269,21 @@ def test_dropped_bytes_are_counted_and_the_link_and_pulses_keep_working(rig):
     assert errors > 0 and values['link_state'] == 'up'
 
 
+def test_lost_acks_enable_is_resent_and_a_running_pulse_counts_as_acknowledged(rig):
+    rig.start_emulator('--drop-ack', 'ENABLE', '--drop-ack', 'ENABLE', '--drop-ack', 'PULSE')
+    driver = rig.start_driver()
+    rig.wait_joints()
+    reply = rig.enable()
+    assert reply.success, reply.message  # the third ENABLE was acknowledged
+    assert rig.processes.output(rig.emulator).count('dropped the ACK of ENABLE') == 2
+    assert 'ENABLE: no acknowledgement within 0.5 s; sending it again (3/3)' in \
+        rig.processes.output(driver)
+    rig.send(61, 0.8)
+    done = rig.wait_state(61, PulseStatus.DONE)  # though its ACK never arrived
+    assert 'dropped the ACK of PULSE' in rig.processes.output(rig.emulator)
+    assert [s for s in rig.states(61) if s == PulseStatus.ABORTED] == [] and done.reason == ''
+
+
 def test_ble_sized_fragments_lose_nothing_and_pulses_complete(rig):
     rig.start_emulator('--ble')
     rig.start_driver('telemetry_rate:=100.0')

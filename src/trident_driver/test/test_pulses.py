@@ -18,7 +18,6 @@ def test_valid_pulse_is_queued_and_runs_through_every_phase():
     assert q.submit(GOOD).state is PulseState.QUEUED
     assert q.next_to_send() == GOOD
     q.sent(seq=7, now=0.0)
-    assert q.observe(1, Phase.COMPRESSING) == []  # not acknowledged yet
     q.on_ack(7)
     out = []
     for phase in (Phase.COMPRESSING, Phase.COMPRESSING, Phase.EXTENDING, Phase.RESTING,
@@ -80,6 +79,17 @@ def test_missing_ack_times_out():
     assert q.poll(10.4) == []
     (event,) = q.poll(10.6)
     assert event.state is PulseState.ABORTED and 'no acknowledgement' in event.reason
+
+
+def test_an_active_phase_of_the_pulse_stands_in_for_an_ack_lost_on_the_link():
+    q = PulseQueue(ack_timeout=0.5)
+    q.submit(GOOD)
+    q.next_to_send()
+    q.sent(3, 10.0)
+    assert states(q.observe(1, Phase.COMPRESSING)) == [(1, PulseState.COMPRESSING)]
+    assert q.poll(11.0) == []  # no ACK ever came, and the pulse runs on
+    q.on_ack(3)  # a late ACK changes nothing
+    assert states(q.observe(1, Phase.DONE)) == [(1, PulseState.DONE)]
 
 
 def test_firmware_abort_reason_is_reported():

@@ -66,6 +66,8 @@ from trident_sim.params import MOTOR_PRESETS
 DEFAULT_PORT = '/dev/serial/by-id/*Teensy*'
 TICK_PERIOD = 0.02  # [s] housekeeping: heartbeats, timeouts, pulse dispatch
 COMMAND_TIMEOUT = 0.5  # [s] for the ACK of ENABLE / DISABLE
+COMMAND_ATTEMPTS = 3  # ENABLE / DISABLE are idempotent: resent when the ACK is lost
+NO_ACK = 'no acknowledgement'
 MAX_TELEMETRY_RATE = 1000.0  # [Hz], contracts.md
 
 
@@ -386,7 +388,7 @@ class DriverNode(Node):
         self._publish_status(self._pulses.poll(now))
         for key, (future, deadline) in list(self._pending.items()):
             if now > deadline:
-                future.set_result((False, f'no acknowledgement within {COMMAND_TIMEOUT} s'))
+                future.set_result((False, NO_ACK))
                 del self._pending[key]
         self._dispatch()
 
@@ -408,13 +410,25 @@ class DriverNode(Node):
             entry[0].set_result((ok, text))
 
     async def _command(self, message: Message) -> tuple[bool, str]:
-        """Send ``message`` and wait (without blocking the executor) for its ACK/NACK."""
-        seq = self._send(message)
-        if seq is None:
-            return False, f'{message.TYPE.name} not sent: serial port not writable'
-        future = Future()
-        self._pending[(int(message.TYPE), seq)] = (future, time.monotonic() + COMMAND_TIMEOUT)
-        return await future
+        """Send ``message`` and wait (without blocking the executor) for its ACK/NACK.
+
+        A frame lost on a noisy link (BLE) loses the ACK; the command is sent again.
+        """
+        name = message.TYPE.name
+        for attempt in range(1, COMMAND_ATTEMPTS + 1):
+            seq = self._send(message)
+            if seq is None:
+                return False, f'{name} not sent: serial port not writable'
+            future = Future()
+            self._pending[(int(message.TYPE), seq)] = (future, time.monotonic() + COMMAND_TIMEOUT)
+            ok, text = await future
+            if text != NO_ACK:
+                return ok, text
+            if attempt < COMMAND_ATTEMPTS:
+                self.get_logger().warning(f'{name}: {NO_ACK} within {COMMAND_TIMEOUT} s; '
+                                          f'sending it again ({attempt + 1}/{COMMAND_ATTEMPTS})')
+        return False, (f'{name}: {NO_ACK} from the firmware ({COMMAND_ATTEMPTS} attempts, '
+                       f'{COMMAND_TIMEOUT} s each)')
 
     # ROS side
 

@@ -9,6 +9,7 @@ the only part that uses rclpy).
 from __future__ import annotations
 
 import argparse
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 import os
@@ -21,8 +22,8 @@ import tty
 
 from trident_common import names
 from trident_driver.firmware import TICK, Firmware, FirmwareSpec
-from trident_driver.framing import Deframer, cobs_decode, cobs_encode
-from trident_driver.messages import MESSAGES, PROTOCOL_VERSION, MsgType
+from trident_driver.framing import Deframer, cobs_decode, cobs_encode, decode_frame
+from trident_driver.messages import MESSAGES, PROTOCOL_VERSION, MsgType, decode
 from trident_sim.params import ParamError, load_params
 from trident_sim.plant import HybridPlant
 
@@ -52,6 +53,7 @@ class Faults:
     disconnect_at: float = -1.0  # after the first session opened (-1 = never)
     disconnect_for: float = 0.5
     repeat_every: float = 0.0  # repeat stall/disconnect with this period (0 = once)
+    drop_acks: tuple[str, ...] = ()  # drop the first ACK of each listed command (repeats count)
 
 
 class Terminal:
@@ -120,6 +122,7 @@ class Emulator:
         self._stall_until = 0.0
         self._due = {'stall': faults.stall_at, 'disconnect': faults.disconnect_at}  # [s]
         self._disconnect_now = False
+        self._ack_drops = Counter(MsgType[name] for name in faults.drop_acks)
 
     def request_disconnect(self) -> None:
         """Disconnect and reappear at the next loop turn (SIGUSR1)."""
@@ -180,6 +183,8 @@ class Emulator:
     def _queue(self, frames: list[bytes], now: float) -> None:
         f = self.faults
         for frame in frames:
+            if self._ack_drops and self._drop_ack(frame):
+                continue
             if f.corrupt_rate and self.rng.random() < f.corrupt_rate:
                 raw = bytearray(cobs_decode(frame[:-1]))
                 raw[-1] ^= 0x5A
@@ -195,6 +200,18 @@ class Emulator:
         if f.garbage_every and now >= self._next_garbage:
             self._next_garbage = now + f.garbage_every
             self.backlog += self.rng.randbytes(f.garbage_bytes)
+
+    def _drop_ack(self, frame: bytes) -> bool:
+        packet = decode_frame(frame)
+        if packet.msg_type != MsgType.ACK:
+            return False
+        ack = decode(packet)
+        acked = MsgType(ack.acked_type)
+        if self._ack_drops[acked] <= 0:
+            return False
+        self._ack_drops[acked] -= 1
+        print(f'dropped the ACK of {acked.name} seq {ack.acked_seq}', file=sys.stderr, flush=True)
+        return True
 
     def _write(self, now: float) -> None:
         if not self.backlog:
@@ -279,6 +296,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help='[s] after the first session: pty and link vanish (also SIGUSR1)')
     g.add_argument('--disconnect-for', type=float, default=0.5, help='[s]')
     g.add_argument('--repeat-every', type=float, default=0.0, help='[s] repeat stall/disconnect')
+    g.add_argument('--drop-ack', action='append', default=[], metavar='COMMAND',
+                   choices=[t.name for t in MsgType if t < MsgType.TELEMETRY],
+                   help="drop the firmware's next ACK of this command (repeat to drop more)")
     return p
 
 
@@ -295,7 +315,8 @@ def main(args: list[str] | None = None) -> int:
     chunk = opts.chunk_size or (20 if opts.ble else 0)  # BLE UART MTU payload [bytes]
     faults = Faults(opts.drop_rate, opts.corrupt_rate, opts.truncate_rate, opts.garbage_every,
                     opts.garbage_bytes, chunk, opts.chunk_interval, opts.stall_at,
-                    opts.stall_for, opts.disconnect_at, opts.disconnect_for, opts.repeat_every)
+                    opts.stall_for, opts.disconnect_at, opts.disconnect_for, opts.repeat_every,
+                    tuple(opts.drop_ack))
     vicon = None
     if opts.mocap:  # before the pty appears, so a ready link means the markers are flowing
         from trident_driver.emulator_vicon import ViconStandIn  # rclpy only when asked

@@ -21,6 +21,8 @@ from trident_common.pulse import (
 )
 from trident_driver.messages import AbortReason, ErrorCode, Phase, PulseCmd
 
+ACTIVE_STATES = (PulseState.COMPRESSING, PulseState.EXTENDING, PulseState.RESTING)
+
 _NACK_TEXT = {
     ErrorCode.UNKNOWN_TYPE: 'firmware does not know PULSE',
     ErrorCode.BAD_LENGTH: 'firmware rejected the PULSE length',
@@ -130,15 +132,20 @@ class PulseQueue:
     def observe(self, pulse_id: int, phase: int, reason: int = 0) -> list[StatusEvent]:
         """Advance the current pulse from a PULSE_EVENT or a TELEMETRY (id, phase) pair.
 
-        Only phases after the ACK count, only forward, each state is reported once.
+        Only forward, each state is reported once. Before the ACK only an active phase counts
+        (and stands in for an ACK lost on the link: the firmware takes a pulse's id only when
+        it accepts it); a finished phase then is a previous pulse's with the same id.
         """
-        if (self.current is None or not self._acked
-                or pulse_id != (int(self.current.id) & 0xFFFFFFFF)):
+        if self.current is None or pulse_id != (int(self.current.id) & 0xFFFFFFFF):
             return []
         try:
             state = PulseState(int(Phase(phase)))
         except ValueError:
             return []
+        if not self._acked:
+            if state not in ACTIVE_STATES:
+                return []
+            self._acked = True
         if state is PulseState.QUEUED or (self.state is not None and state <= self.state):
             return []
         if state is PulseState.ABORTED:
