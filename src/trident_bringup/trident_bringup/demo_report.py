@@ -117,7 +117,7 @@ def summary_text(digest: BagDigest, *, goal: Sequence[float],
         + (', '.join(f'[{o[0]:.2f}, {o[1]:.2f}]-[{o[2]:.2f}, {o[3]:.2f}] m' for o in obstacles)
            or 'none'),
         f'- result: {"REACHED" if steer_code == 0 else f"NOT reached (steer exit {steer_code})"}',
-        f'- steer: {steer_line}',
+        f'- {steer_line}',
         f'- last head pose in the bag (after the stop): ({final[0]:.3f}, {final[1]:.3f}) m, '
         f'{error * 1e3:.1f} mm from the goal',
         f'- jumps: {len(digest.jumps)}, mean net rise {_fmt(mean_rise, 1e3)} mm',

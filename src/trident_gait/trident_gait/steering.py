@@ -95,7 +95,7 @@ class SteerSession:
         """Replan from the measured ``position`` and return the next pulse or the end."""
         dist = self.distance(position)
         if dist <= self.config.tolerance:
-            return self._finish(True, f'reached: {dist:.3f} m from the goal '
+            return self._finish(True, f'{dist:.3f} m from the goal '
                                 f'(tolerance {self.config.tolerance:.3f} m)')
         left = self.max_pulses - self.pulses_sent
         if left <= 0:
