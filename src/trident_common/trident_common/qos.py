@@ -4,8 +4,9 @@ from __future__ import annotations
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 # High-rate telemetry (joint_states, motor_state, markers, head_pose): reliable so bags lose
-# nothing, with a deep queue so a 1 kHz burst does not block the publisher.
-TELEMETRY = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+# nothing. A reliable keep-last writer still drops its oldest sample when the history is full,
+# so the depth is the slack a stalled reader (the recorder splitting a file) has: 1 s at 1 kHz.
+TELEMETRY = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 
