@@ -18,9 +18,8 @@ class MotorCommandError(RuntimeError):
 def other_backend(timeout: float = 5.0) -> str | None:
     """Return why a new backend must not start: one already serves ``/trident/enable``.
 
-    With localhost-only discovery and no multicast on ``lo`` (these machines), a new participant
-    reaches only the first few participant ports at once; the others answer at Fast DDS's next
-    3 s announcement. Probes here found a running driver after 0.0-3.0 s, so 3 s was too short.
+    With localhost-only discovery and no multicast on ``lo`` (these machines), probes found a
+    running driver after 0.0-3.0 s (Fast DDS re-announces every 3 s), so 3 s was too short.
     """
     context = Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)

@@ -210,6 +210,8 @@ class Emulator:
         if self._ack_drops[acked] <= 0:
             return False
         self._ack_drops[acked] -= 1
+        if not self._ack_drops[acked]:
+            del self._ack_drops[acked]  # none left: stop decoding every frame
         print(f'dropped the ACK of {acked.name} seq {ack.acked_seq}', file=sys.stderr, flush=True)
         return True
 

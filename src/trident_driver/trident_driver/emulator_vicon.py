@@ -16,10 +16,9 @@ from trident_common import names, qos
 from trident_common.convert import stamp_from_seconds
 from trident_msgs.msg import MarkerSet
 from trident_sim.marker_msg import MarkerSetBuilder
-from trident_sim.markers import MarkerConfig, MarkerSource
+from trident_sim.markers import MARKER_RATE, MarkerConfig, MarkerSource
 from trident_sim.plant import HybridPlant
 
-MARKER_RATE = 100.0  # [Hz] Vicon frame rate (contracts.md)
 NODE_NAME = 'teensy_emulator_vicon'
 
 
@@ -38,11 +37,6 @@ class ViconStandIn:
         self._ticks_per_frame = round(1.0 / (MARKER_RATE * tick))
         self._ticks = 0
         self._wall_offset = time.time() - time.monotonic()  # [s] monotonic -> system clock
-
-    @property
-    def frames(self) -> int:
-        """Return how many frames were captured (dropped ones included)."""
-        return self._source.frame_number
 
     def on_tick(self, plant: HybridPlant, due: float) -> None:
         """Call once per firmware tick; ``due`` is the tick's time on ``time.monotonic()``."""

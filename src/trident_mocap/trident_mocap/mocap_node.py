@@ -18,10 +18,10 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.time import Time
 from sensor_msgs.msg import JointState
 
 from trident_common import names, qos
+from trident_common.convert import stamp_from_seconds
 from trident_common.frames import WALL_TILT
 from trident_mocap.live import LiveAnalyzer
 from trident_mocap.markers import (
@@ -121,10 +121,6 @@ def _configs(values: dict[str, Any]) -> tuple[MarkerConfig, MetricsParams]:
         'total_mass', 'k_t', 'gear_ratio', 'power_source', 'hold_frames', 'hold_tolerance',
         'min_jump', 'settle_time', 'vertical_threshold', 'max_gap_frames')})
     return marker, metrics
-
-
-def _stamp(seconds: float) -> Any:
-    return Time(nanoseconds=int(round(seconds * 1e9))).to_msg()
 
 
 def jump_to_msg(jump: JumpRecord, stamp: Any) -> JumpMetrics:
@@ -291,7 +287,7 @@ class MocapNode(Node):
             if not (np.isfinite(xy[i]).all() and math.isfinite(heading[i])):
                 continue  # occluded: no pose rather than an invented one
             msg = PoseStamped()
-            msg.header.stamp = _stamp(float(stamps[i]))
+            msg.header.stamp = stamp_from_seconds(float(stamps[i]))
             msg.header.frame_id = names.FRAME_WALL
             msg.pose.position.x = float(xy[i, 0])
             msg.pose.position.y = float(xy[i, 1])

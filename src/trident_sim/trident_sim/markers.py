@@ -17,6 +17,7 @@ from trident_common.frames import WALL_TILT, wall_rotation
 ALONG = 0.02  # [m] marker offset along link 1 (contracts.md)
 ACROSS = 0.02  # [m] marker offset across link 1 in the wall plane (contracts.md)
 HEIGHT = 0.015  # [m] marker height out of the wall (contracts.md)
+MARKER_RATE = 100.0  # [Hz] Vicon frame rate (contracts.md)
 
 
 def marker_positions_wall(head: np.ndarray, theta1: float) -> np.ndarray:

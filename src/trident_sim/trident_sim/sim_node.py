@@ -29,11 +29,10 @@ from trident_common.shutdown import init_keeping_context
 from trident_msgs.msg import GaitPulse, MarkerSet, MotorState, PulseStatus
 from trident_sim.backend import SimBackend, StatusEvent, start_state
 from trident_sim.marker_msg import MarkerSetBuilder
-from trident_sim.markers import MarkerConfig, MarkerFrame, MarkerSource
+from trident_sim.markers import MARKER_RATE, MarkerConfig, MarkerFrame, MarkerSource
 from trident_sim.params import ParamError, RobotParams, load_params
 
 CONTROL_RATE = 1000.0  # [Hz] the firmware's PD loop
-MARKER_RATE = 100.0  # [Hz] Vicon frame rate (contracts.md)
 REALTIME_PERIOD = 0.005  # [s] wall period of the stepping timer in real-time mode
 FAST_CHUNK = 0.1  # [s] simulated per timer callback when running as fast as possible
 MAX_LAG = 0.2  # [s] simulated; further behind than this the real-time anchor is reset
