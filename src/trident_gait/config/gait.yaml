@@ -6,8 +6,9 @@ gait_node:
     pulse_rate: 1.3              # [Hz], the paper's actuation rate; the rest is stretched to it
     custom_gamma_max: 1.047198   # [rad] = 60 deg
     custom_omega_c: 26.179939    # [rad/s] = +1500 deg/s (positive jumps left)
-    pulse_timeout_factor: 3.0    # a pulse times out after factor * duration + margin (wall time)
-    pulse_timeout_margin: 1.0    # [s]
+    pulse_timeout_factor: 3.0    # a pulse times out after factor * duration + margin
+    pulse_timeout_margin: 1.0    # [s], both in the backend's clock (/clock under use_sim_time)
+    settle_time: 0.05            # [s] after DONE, poses stamped this much later are the jump's end
     tolerance: 0.05              # [m], default steering tolerance (a pulse moves 4-9 cm)
     max_pulses: 200              # default steering pulse budget
     obstacle_margin: 0.02        # [m], head clearance from obstacles
@@ -15,11 +16,16 @@ gait_node:
     wall_x_max: 1.0
     wall_y_min: -1.0
     wall_y_max: 3.0
-    mocap_timeout: 0.5           # [s], older head poses are stale
-    input_wait: 5.0              # [s], a request waits this long for first motor state / pose
+    mocap_timeout: 0.5           # [s], a head pose older than this (by its stamp) is stale
+    mocap_grace: 5.0             # [s] of stale mocap before a steer goal is aborted
+    backend_timeout: 0.5         # [s] without a motor state: the backend is silent, pulses wait
+    backend_grace: 5.0           # [s] of a silent backend before the job is aborted
+    input_wait: 5.0              # [s], SetGait waits this long for a first motor state
+    overshoot_sigmas: 2.0        # no pulse may rise past goal y + tolerance at this many sigma
     displacement_table: ''       # '' = share/trident_gait/config/displacement_table.yaml
     model_prior_weight: 3.0      # [jumps], weight of the table prior in the running mean
     model_memory: 20             # [jumps], beyond this the mean turns exponential
+    model_prior_sigma: 0.005     # [m], spread of one pulse where the table gives none
     model_source: head_pose      # head_pose (pose delta per pulse) or jump_metrics
     control_rate: 200.0          # [Hz], pulse scheduling timer
     state_rate: 2.0              # [Hz], gait_state rate between pulses

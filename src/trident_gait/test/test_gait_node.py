@@ -98,10 +98,13 @@ def test_steer_is_refused_without_a_head_pose(processes, client, executor, spin,
     from action_msgs.msg import GoalStatus
 
     backend = fake_backend(mocap=False)
-    start_gait(processes, client, executor, spin, '--ros-args', '-p', 'input_wait:=2.0')
+    start_gait(processes, client, executor, spin, '--ros-args', '-p', 'mocap_grace:=1.5')
     res = result_of(executor, spin, steer(executor, spin, client, (0.0, 0.3)), 20.0)
     assert res.status == GoalStatus.STATUS_ABORTED
-    assert 'mocap stale: no head pose on /trident/head_pose for ever' in res.result.message
+    assert res.result.message == ('mocap stale: on /trident/head_pose no head pose, longer than '
+                                  'the grace period mocap_grace = 1.5 s')
+    # never seen: the result says so instead of claiming the head is at the origin
+    assert math.isnan(res.result.final_position.y) and math.isnan(res.result.error)
     assert backend.received == []
 
 

@@ -101,3 +101,36 @@ def test_segment_rectangle_intersection():
     assert not r.hits_segment((-1.0, 1.5), (2.0, 1.5))
     assert r.hits_segment((-0.5, 0.6), (0.6, -0.5))
     assert not r.hits_segment((-0.5, 0.4), (-0.1, -0.5))
+
+
+def _near_goal_steps(sigma_v: float) -> Steps:
+    """Vertical pulses rise 70 mm (+-10 mm sway), lateral ones 12 mm and move 38 mm."""
+    return Steps(left=Stride.same(Displacement(-0.038, 0.012), 0.002),
+                 right=Stride.same(Displacement(0.038, 0.012), 0.002),
+                 vertical=(Stride.same(Displacement(-0.01, 0.07), sigma_v),
+                           Stride.same(Displacement(0.01, 0.07), sigma_v)))
+
+
+def test_no_pulse_may_climb_past_the_goal_within_the_models_spread():
+    """Head 50 mm below the goal, tolerance 30 mm: the ceiling is goal y + 30 mm = 0.13 m.
+
+    A certain 70 mm vertical pulse lands at 0.12 m (inside the tolerance) and is chosen. With a
+    10 mm spread its 2-sigma top is 0.12 + 0.02 = 0.14 m > 0.13 m: a climb that cannot be undone,
+    so the smaller lateral pulses (12 mm +- 2 mm each, top 0.05 + 0.012 + 0.004) go instead.
+    """
+    cfg = PlannerConfig(tolerance=0.03, overshoot_sigmas=2.0)
+    sure = plan_path((0.0, 0.05), (0.0, 0.10), _near_goal_steps(0.0), config=cfg)
+    assert sure.first.regime is Regime.VERTICAL and sure.overshoot_blocked == 0
+    risky = plan_path((0.0, 0.05), (0.0, 0.10), _near_goal_steps(0.01), config=cfg)
+    assert risky.first.regime in (Regime.LATERAL_LEFT, Regime.LATERAL_RIGHT)
+    assert risky.overshoot_blocked > 0
+    assert all(s.regime is not Regime.VERTICAL for s in risky.segments)
+
+
+def test_when_every_pulse_could_overshoot_the_plan_is_to_stay():
+    """10 mm below the goal, 5 mm tolerance (ceiling 0.105 m): a lateral pulse's top is
+    0.09 + 0.012 + 2 * 0.002 = 0.106 m and a vertical one's far higher, so no pulse is safe."""
+    cfg = PlannerConfig(tolerance=0.005, overshoot_sigmas=2.0)
+    plan = plan_path((0.0, 0.09), (0.0, 0.10), _near_goal_steps(0.01), config=cfg)
+    assert plan.segments == ()
+    assert plan.error == pytest.approx(0.01)

@@ -14,7 +14,8 @@ from trident_common import names, qos
 
 DEG = math.pi / 180
 SIM_ARGS = ('--ros-args', '-p', 'real_time_factor:=3.0')
-GAIT_ARGS = ('--ros-args', '-p', 'input_wait:=15.0', '-p', 'mocap_timeout:=2.0')
+# The sim at 3x publishes /clock and stamps with it: the gait node must follow that clock.
+GAIT_ARGS = ('--ros-args', '-p', 'input_wait:=15.0', '-p', 'use_sim_time:=true')
 
 
 class Robot:

@@ -44,6 +44,8 @@ class DisplacementTable:
     dx: np.ndarray  # (G, W) [m]
     dy: np.ndarray  # (G, W) [m]
     meta: Mapping[str, object] = field(default_factory=dict)
+    dx_std: np.ndarray | None = None  # (G, W) [m], spread per pulse (uncertainty study)
+    dy_std: np.ndarray | None = None  # (G, W) [m]
 
     def __post_init__(self) -> None:
         shape = (self.gamma_max.size, self.omega_c.size)
@@ -58,6 +60,14 @@ class DisplacementTable:
             raise TableError('omega_c axis must be positive (negative rates are mirrored)')
         if not (np.all(np.isfinite(self.dx)) and np.all(np.isfinite(self.dy))):
             raise TableError('dx/dy contain NaN or inf')
+        for name in ('dx_std', 'dy_std'):
+            spread = getattr(self, name)
+            if spread is None:
+                continue
+            if spread.shape != shape:
+                raise TableError(f'{name} must have shape {shape} like dx/dy, got {spread.shape}')
+            if not (np.all(np.isfinite(spread)) and np.all(spread >= 0)):
+                raise TableError(f'{name} must be finite and >= 0')
 
     @property
     def provisional(self) -> bool:
@@ -75,6 +85,15 @@ class DisplacementTable:
         dx = _bilinear(self.gamma_max, self.omega_c, self.dx, g, w)
         dy = _bilinear(self.gamma_max, self.omega_c, self.dy, g, w)
         return Displacement(dx=dx if omega_c > 0 else -dx, dy=dy)
+
+    def lookup_spread(self, gamma_max: float, omega_c: float) -> Displacement | None:
+        """Return the table's standard deviation of a pulse's displacement, None if it has none."""
+        if self.dx_std is None or self.dy_std is None:
+            return None
+        g = float(np.clip(gamma_max, self.gamma_max[0], self.gamma_max[-1]))
+        w = float(np.clip(abs(omega_c), self.omega_c[0], self.omega_c[-1]))
+        return Displacement(_bilinear(self.gamma_max, self.omega_c, self.dx_std, g, w),
+                            _bilinear(self.gamma_max, self.omega_c, self.dy_std, g, w))
 
 
 def _bilinear(xs: np.ndarray, ys: np.ndarray, zs: np.ndarray, x: float, y: float) -> float:
@@ -104,8 +123,15 @@ def load_table(path: str | pathlib.Path) -> DisplacementTable:
         raise TableError(f'displacement table {p} lacks the field {err}') from None
     except (TypeError, ValueError) as err:
         raise TableError(f'displacement table {p}: non-numeric data ({err})') from None
-    meta = {k: v for k, v in data.items() if k not in arrays}
-    return DisplacementTable(meta=meta, **arrays)
+    try:
+        spreads = {k: np.asarray(data[k], dtype=float) for k in ('dx_std', 'dy_std')
+                   if k in data}
+    except (TypeError, ValueError) as err:
+        raise TableError(f'displacement table {p}: non-numeric spread ({err})') from None
+    if len(spreads) == 1:
+        raise TableError(f'displacement table {p} has only one of dx_std and dy_std')
+    meta = {k: v for k, v in data.items() if k not in arrays and k not in spreads}
+    return DisplacementTable(meta=meta, **arrays, **spreads)
 
 
 def default_table_path() -> pathlib.Path:
@@ -126,12 +152,19 @@ class Estimate:
     prior: Displacement
     dx: float
     dy: float
+    var_dx: float = 0.0  # [m^2], spread of single pulses about the mean
+    var_dy: float = 0.0
     count: int = 0  # measured jumps folded in
 
     @property
     def displacement(self) -> Displacement:
         """Return the current estimate."""
         return Displacement(self.dx, self.dy)
+
+    @property
+    def spread(self) -> Displacement:
+        """Return the standard deviation of one pulse's displacement [m]."""
+        return Displacement(math.sqrt(self.var_dx), math.sqrt(self.var_dy))
 
 
 # (regime, sign of omega_c, repeat): ``repeat`` is False for the first pulse after a change of
@@ -158,9 +191,16 @@ class DisplacementModel:
     """Expected displacement per pulse of each regime, updated from measured jumps."""
 
     def __init__(self, table: DisplacementTable, gaits: Mapping[Regime, GaitSpec],
-                 prior_weight: float = 3.0, memory: int = 20, mirror: bool = True) -> None:
+                 prior_weight: float = 3.0, memory: int = 20, mirror: bool = True,
+                 prior_sigma: float = 0.005) -> None:
+        """Seed every pulse kind of ``gaits`` from ``table``.
+
+        :param prior_sigma: spread per pulse [m] assumed where the table gives none
+        """
         if not (prior_weight > 0 and memory >= 1):
             raise ValueError(f'prior_weight {prior_weight} must be > 0 and memory {memory} >= 1')
+        if not (math.isfinite(prior_sigma) and prior_sigma >= 0):
+            raise ValueError(f'prior_sigma {prior_sigma} m must be finite and >= 0')
         self.table = table
         self.prior_weight = prior_weight
         self.memory = memory
@@ -170,9 +210,11 @@ class DisplacementModel:
             for index in ((0, 1) if gait.alternate else (0,)):
                 pulse = gait.pulse(index)
                 seed = table.lookup(pulse.gamma_max, pulse.omega_c)
+                spread = table.lookup_spread(pulse.gamma_max, pulse.omega_c) or \
+                    Displacement(prior_sigma, prior_sigma)
                 for repeat in (False, True):
-                    self.estimates[pulse_key(regime, pulse, repeat)] = Estimate(seed, seed.dx,
-                                                                                seed.dy)
+                    self.estimates[pulse_key(regime, pulse, repeat)] = Estimate(
+                        seed, seed.dx, seed.dy, spread.dx ** 2, spread.dy ** 2)
 
     def update(self, key: PulseKey, measured: Displacement) -> Displacement:
         """Fold one measured jump into the estimate of ``key`` and return the new estimate.
@@ -194,14 +236,23 @@ class DisplacementModel:
         return self.estimates[key].displacement
 
     def _fold(self, est: Estimate, measured: Displacement) -> None:
+        # The spread is the same weighted mean, of squared residuals: it starts from the prior
+        # spread and follows what the robot really scatters, including a biased table.
         est.count += 1
         weight = 1.0 / (self.prior_weight + min(est.count, self.memory))
-        est.dx += weight * (measured.dx - est.dx)
-        est.dy += weight * (measured.dy - est.dy)
+        rx, ry = measured.dx - est.dx, measured.dy - est.dy
+        est.var_dx += weight * (rx * rx - est.var_dx)
+        est.var_dy += weight * (ry * ry - est.var_dy)
+        est.dx += weight * rx
+        est.dy += weight * ry
 
     def expected(self, key: PulseKey) -> Displacement:
         """Return the expected displacement of one pulse of kind ``key``."""
         return self.estimates[key].displacement
+
+    def spread(self, key: PulseKey) -> Displacement:
+        """Return the standard deviation of one pulse of kind ``key`` [m]."""
+        return self.estimates[key].spread
 
     def per_pulse(self, regime: Regime) -> Displacement:
         """Return the mean displacement per pulse of a regime's pulse train.

@@ -1,4 +1,10 @@
-"""ROS 2 gait node: pulse trains, the SetGait service and the Steer action over any backend."""
+"""ROS 2 gait node: pulse trains, the SetGait service and the Steer action over any backend.
+
+Every callback returns at once: the subscriptions store what arrived (head poses go into a
+stamped history), a steady timer runs the pure-core ``Runner``, and the service and the action
+are coroutines that await futures the timer and the subscriptions complete. So any stock rclpy
+executor serves the node, and Ctrl-C or SIGTERM ends it within a tick.
+"""
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -19,16 +25,17 @@ from rcl_interfaces.msg import (
 import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from trident_common import names, qos
 from trident_common.convert import pulse_to_msg
 from trident_common.pulse import JOINT_LIMIT, PulseError, PulseLimits
+from trident_common.shutdown import init_keeping_context
 from trident_gait.displacement import (
     Displacement,
     DisplacementModel,
@@ -36,7 +43,6 @@ from trident_gait.displacement import (
     default_table_path,
     load_table,
 )
-from trident_gait.executor import InlineGroupExecutor
 from trident_gait.planner import PlanError, PlannerConfig, Point, Rect
 from trident_gait.regimes import (
     MAX_PULSE_RATE,
@@ -46,7 +52,7 @@ from trident_gait.regimes import (
     make_gait,
     parse_regime,
 )
-from trident_gait.runner import GaitJob, Job, Outcome, PulseEnd, Runner, SteerJob
+from trident_gait.runner import GaitJob, Outcome, PulseEnd, Runner, SteerJob, Timing
 from trident_gait.steering import STEER_REGIMES, Gaits, SteerSession
 from trident_msgs.action import Steer
 from trident_msgs.msg import GaitPulse, GaitState, JumpMetrics, MotorState, PulseStatus
@@ -58,7 +64,8 @@ PULSE_ENDS = {PulseStatus.DONE: PulseEnd.DONE, PulseStatus.ABORTED: PulseEnd.ABO
 MODEL_SOURCES = ('head_pose', 'jump_metrics')
 # Parameters that change the pulses or the prior: the displacement model is re-seeded.
 RESEED = {'omega_e', 'rest_time', 'pulse_rate', 'custom_gamma_max', 'custom_omega_c',
-          'displacement_table', 'model_prior_weight', 'model_memory'}
+          'displacement_table', 'model_prior_weight', 'model_memory', 'model_prior_sigma'}
+SHUTDOWN_WAIT = 0.5  # [s] for running goals to report their end before the node goes
 
 
 def _float(lo: float, hi: float, text: str) -> ParameterDescriptor:
@@ -81,8 +88,11 @@ PARAMETERS: dict[str, tuple[object, ParameterDescriptor]] = {
     'custom_omega_c': (math.radians(1500.0), _float(-OMEGA_MAX, OMEGA_MAX,
                                                      'CUSTOM signed compression rate [rad/s]')),
     'pulse_timeout_factor': (3.0, _float(1.0, 100.0,
-                                         'a pulse times out after factor * duration + margin')),
+                                         'a pulse times out after factor * duration + margin '
+                                         '(backend clock)')),
     'pulse_timeout_margin': (1.0, _float(0.0, 60.0, 'pulse timeout margin [s]')),
+    'settle_time': (0.05, _float(0.0, 5.0, 'after DONE, head poses stamped this much later '
+                                           "count as the pulse's end [s]")),
     'tolerance': (0.05, _float(0.001, 1.0, 'default steering goal tolerance [m]')),
     'max_pulses': (200, _int(1, 100000, 'default steering pulse budget')),
     'obstacle_margin': (0.02, _float(0.0, 0.5, 'head clearance from obstacles [m]')),
@@ -90,9 +100,17 @@ PARAMETERS: dict[str, tuple[object, ParameterDescriptor]] = {
     'wall_x_max': (1.0, _float(-100.0, 100.0, 'wall bounds, lateral max [m]')),
     'wall_y_min': (-1.0, _float(-100.0, 100.0, 'wall bounds, bottom [m]')),
     'wall_y_max': (3.0, _float(-100.0, 100.0, 'wall bounds, top [m]')),
-    'mocap_timeout': (0.5, _float(0.01, 60.0, 'head pose older than this is stale [s]')),
-    'input_wait': (5.0, _float(0.0, 60.0, 'a request waits this long for a first motor state '
-                                           'and head pose [s]')),
+    'mocap_timeout': (0.5, _float(0.01, 60.0, 'a head pose older than this (stamp against the '
+                                              'backend clock) is stale: steering waits [s]')),
+    'mocap_grace': (5.0, _float(0.0, 600.0, 'stale mocap this long aborts a steer goal [s]')),
+    'backend_timeout': (0.5, _float(0.01, 60.0, 'no motor state for this long: the backend is '
+                                                'silent and pulses wait [s]')),
+    'backend_grace': (5.0, _float(0.0, 600.0, 'a silent backend this long aborts the job [s]')),
+    'input_wait': (5.0, _float(0.0, 60.0, 'SetGait waits this long for a first motor state [s]')),
+    'overshoot_sigmas': (2.0, _float(0.0, 10.0, 'no pulse may rise past goal y + tolerance at '
+                                                'this many standard deviations')),
+    'model_prior_sigma': (0.005, _float(0.0, 0.2, 'spread of one pulse [m] where the table '
+                                                   'gives none')),
     'displacement_table': ('', ParameterDescriptor(
         description='displacement table YAML; empty = the shipped config/displacement_table')),
     'model_prior_weight': (3.0, _float(0.01, 1000.0, 'weight of the table prior [jumps]')),
@@ -111,43 +129,44 @@ class GaitNode(Node):
         super().__init__('gait_node', **kwargs)
         for name, (default, descriptor) in PARAMETERS.items():
             self.declare_parameter(name, default, descriptor)
-        self.settings, self.planner_config, self.model = self._build(self._values())
-        self.runner = Runner(self.model, self._p('pulse_timeout_factor'),
-                             self._p('pulse_timeout_margin'))
+        values = self._values()
+        self.settings, self.planner_config, self.model = self._build(values)
+        self.runner = Runner(self.model, self._timing(values),
+                             learn_from_poses=values['model_source'] == 'head_pose')
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self._pose: PoseStamped | None = None
-        self._pose_time = -math.inf  # monotonic receipt time of the last head pose
+        self._pose: PoseStamped | None = None  # the newest-stamped head pose, for feedback
         self._motor: MotorState | None = None
-        # terminal pulse statuses: (id, end, reason, status stamp [ns], monotonic receipt [s])
-        self._ends: list[tuple[int, PulseEnd, str, int, float]] = []
+        self._motor_received = -math.inf  # [s] steady time
+        self._motor_waiters: list[Future] = []
+        self._goals: dict[SteerJob, ServerGoalHandle] = {}
+        self._feedback_seen: dict[SteerJob, tuple[int, str]] = {}
         self._metrics: list[JumpMetrics] = []
-        self._last_rise = math.nan
-        self._last_state = 0.0
+        self._last_state = -math.inf
+        self._last_pulse_msg: GaitPulse | None = None
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
-        self.io = io = MutuallyExclusiveCallbackGroup()  # inputs + timer: run inline
-        # Only the newest head pose and motor state matter: depth 1 (otherwise as TELEMETRY) so a
-        # busy node skips a backlog of 100-1000 Hz samples instead of working through it late.
-        latest = copy.copy(qos.TELEMETRY)
-        latest.depth = 1
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.pulse_pub = self.create_publisher(GaitPulse, names.GAIT_PULSE, qos.COMMAND)
         self.state_pub = self.create_publisher(GaitState, names.GAIT_STATE, qos.EVENTS)
-        self.create_subscription(PulseStatus, names.PULSE_STATUS, self._on_status, qos.COMMAND,
-                                 callback_group=io)
-        self.create_subscription(PoseStamped, names.HEAD_POSE, self._on_pose, latest,
-                                 callback_group=io)
-        self.create_subscription(MotorState, names.MOTOR_STATE, self._on_motor, latest,
-                                 callback_group=io)
-        self.create_subscription(JumpMetrics, names.JUMP_METRICS, self._on_metrics, qos.EVENTS,
-                                 callback_group=io)
-        # Requests may wait for first inputs, so they must not share the subscriptions' group.
-        self.create_service(SetGait, names.SET_GAIT, self._on_set_gait,
-                            callback_group=MutuallyExclusiveCallbackGroup())
+        self.create_subscription(PulseStatus, names.PULSE_STATUS, self._on_status, qos.COMMAND)
+        # Every head pose is kept (by stamp), so a burst that arrives late still measures the
+        # pulse it belongs to.
+        self.create_subscription(PoseStamped, names.HEAD_POSE, self._on_pose, qos.TELEMETRY)
+        # Only the newest motor state matters: depth 1, so a busy node skips a 200-1000 Hz
+        # backlog instead of acting on an old 'disabled'.
+        latest = copy.copy(qos.TELEMETRY)
+        latest.depth = 1
+        self.create_subscription(MotorState, names.MOTOR_STATE, self._on_motor, latest)
+        self.create_subscription(JumpMetrics, names.JUMP_METRICS, self._on_metrics, qos.EVENTS)
+        # The request coroutines await futures that the subscriptions complete: they must not
+        # hold the default (mutually exclusive) group while they wait.
+        requests = ReentrantCallbackGroup()
+        self.create_service(SetGait, names.SET_GAIT, self._on_set_gait, callback_group=requests)
+        # A steady timer keeps ticking when /clock stops, so a silent backend is still noticed.
         self.timer = self.create_timer(1.0 / self._p('control_rate'), self._tick,
-                                       callback_group=io, clock=steady)
+                                       clock=self._steady)
         self.steer_server = ActionServer(
-            self, Steer, names.STEER, self._execute, callback_group=ReentrantCallbackGroup(),
+            self, Steer, names.STEER, self._execute, callback_group=requests,
             goal_callback=lambda _goal: GoalResponse.ACCEPT,
             cancel_callback=lambda _goal: CancelResponse.ACCEPT)
         table = self.model.table
@@ -164,6 +183,13 @@ class GaitNode(Node):
         values.update({p.name: p.value for p in changes})
         return values
 
+    @staticmethod
+    def _timing(v: dict[str, object]) -> Timing:
+        return Timing(timeout_factor=v['pulse_timeout_factor'],
+                      timeout_margin=v['pulse_timeout_margin'], settle=v['settle_time'],
+                      mocap_timeout=v['mocap_timeout'], mocap_grace=v['mocap_grace'],
+                      backend_grace=v['backend_grace'])
+
     def _build(self, v: dict[str, object]) -> tuple[GaitSettings, PlannerConfig,
                                                      DisplacementModel]:
         """Build settings, planner config and a table-seeded model; ValueError if inconsistent."""
@@ -178,32 +204,34 @@ class GaitNode(Node):
             raise ValueError('custom_omega_c must be non-zero: its sign sets the direction')
         wall = Rect(v['wall_x_min'], v['wall_y_min'], v['wall_x_max'], v['wall_y_max'])
         config = PlannerConfig(wall=wall, tolerance=v['tolerance'], max_pulses=v['max_pulses'],
-                               obstacle_margin=v['obstacle_margin'])
+                               obstacle_margin=v['obstacle_margin'],
+                               overshoot_sigmas=v['overshoot_sigmas'])
         table = load_table(v['displacement_table'] or default_table_path())
         gaits = {r: make_gait(r, settings) for r in STEER_REGIMES}
-        model = DisplacementModel(table, gaits, v['model_prior_weight'], v['model_memory'])
+        model = DisplacementModel(table, gaits, v['model_prior_weight'], v['model_memory'],
+                                  prior_sigma=v['model_prior_sigma'])
         return settings, config, model
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         try:
-            built = self._build(self._values(params))
+            values = self._values(params)
+            built = self._build(values)
+            timing = self._timing(values)
         except (GaitError, PulseError, PlanError, TableError, ValueError) as err:
             return SetParametersResult(successful=False, reason=str(err))
-        values = self._values(params)
         with self.runner.lock:
             self.settings, self.planner_config = built[:2]
             if {p.name for p in params} & RESEED:  # otherwise keep what was learnt
                 self.model = self.runner.model = built[2]
-            self.runner.timeout_factor = values['pulse_timeout_factor']
-            self.runner.timeout_margin = values['pulse_timeout_margin']
+            self.runner.timing = timing
+            self.runner.learn_from_poses = values['model_source'] == 'head_pose'
         return SetParametersResult(successful=True)
 
     # ---- subscriptions: store only ------------------------------------------------------------
     def _on_status(self, msg: PulseStatus) -> None:
         end = PULSE_ENDS.get(msg.state)
         if end is not None:
-            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-            self._ends.append((msg.id, end, msg.reason, stamp, time.monotonic()))
+            self.runner.on_pulse_end(msg.id, end, msg.reason, _seconds(msg.header.stamp))
 
     def _on_pose(self, msg: PoseStamped) -> None:
         if msg.header.frame_id != names.FRAME_WALL:
@@ -211,31 +239,43 @@ class GaitNode(Node):
                 f'head pose in frame {msg.header.frame_id!r} ignored: expected '
                 f'{names.FRAME_WALL!r}', throttle_duration_sec=5.0)
             return
-        if not (math.isfinite(msg.pose.position.x) and math.isfinite(msg.pose.position.y)):
+        stamp = _seconds(msg.header.stamp)
+        if not self.runner.add_pose(stamp, msg.pose.position.x, msg.pose.position.y):
             self.get_logger().warning('non-finite head pose ignored', throttle_duration_sec=5.0)
             return
-        self._pose, self._pose_time = msg, time.monotonic()
+        if self._pose is None or stamp >= _seconds(self._pose.header.stamp):
+            self._pose = msg
 
     def _on_motor(self, msg: MotorState) -> None:
         self._motor = msg
+        self._motor_received = self._steady.now().nanoseconds * 1e-9
+        waiters, self._motor_waiters = self._motor_waiters, []
+        for future in waiters:
+            if not future.done():
+                future.set_result(msg)
 
     def _on_metrics(self, msg: JumpMetrics) -> None:
         self._metrics.append(msg)
 
     # ---- helpers ------------------------------------------------------------------------------
-    def position(self) -> Point | None:
-        """Return the latest head position [m] in the wall frame, None when stale."""
-        pose = self._pose
-        if pose is None or time.monotonic() - self._pose_time > self._p('mocap_timeout'):
-            return None
-        return pose.pose.position.x, pose.pose.position.y
+    def _now(self) -> float:
+        """Return the backend's clock [s]: ROS time, /clock under use_sim_time."""
+        return self.get_clock().now().nanoseconds * 1e-9
 
-    def _wait_inputs(self, pose: bool) -> None:
-        """Give a node that just started up to ``input_wait`` s to hear the backend and mocap."""
-        end = time.monotonic() + self._p('input_wait')
-        while time.monotonic() < end and (self._motor is None or
-                                          (pose and self.position() is None)):
-            time.sleep(0.01)
+    def position(self) -> Point | None:
+        """Return the newest head position [m] in the wall frame, None when stale."""
+        newest = self.runner.poses.newest
+        if newest is None or self._now() - newest.t > self._p('mocap_timeout'):
+            return None
+        return newest.xy
+
+    def _backend_problem(self) -> str | None:
+        silent = self._steady.now().nanoseconds * 1e-9 - self._motor_received
+        if self._motor is None:
+            return f'no motor state on {names.MOTOR_STATE} yet'
+        if silent > self._p('backend_timeout'):
+            return f'last motor state on {names.MOTOR_STATE} {silent:.1f} s ago'
+        return None
 
     def _motors_problem(self) -> str | None:
         motor = self._motor
@@ -247,51 +287,57 @@ class GaitNode(Node):
             return f'motors disabled: call {names.ENABLE}'
         return None
 
+    def _first_motor_state(self, timeout: float) -> Future:
+        """Return a future done with the first motor state, or with None after ``timeout`` s."""
+        future = Future()
+        if self._motor is not None:
+            future.set_result(self._motor)
+            return future
+        self._motor_waiters.append(future)
+
+        def expire() -> None:
+            timer.cancel()
+            self.destroy_timer(timer)
+            if not future.done():
+                future.set_result(None)
+
+        timer = self.create_timer(max(timeout, 1e-3), expire, clock=self._steady)
+        return future
+
     # ---- the timer: all computing happens here ------------------------------------------------
-    def _pose_behind(self, stamp: int, received: float) -> bool:
-        """Return True while flowing head poses are older than a status stamped ``stamp``.
-
-        Mocap lags the backend's status (processing, a sim faster than real time); the jump's
-        displacement and the next decision need the pose from after the pulse.
-        """
-        pose = self._pose
-        if pose is None or self.position() is None or \
-                time.monotonic() - received > self._p('mocap_timeout'):
-            return False
-        return pose.header.stamp.sec * 1_000_000_000 + pose.header.stamp.nanosec < stamp
-
     def _tick(self) -> None:
-        ends = []
-        while self._ends and not self._pose_behind(*self._ends[0][3:]):
-            ends.append(self._ends.pop(0))
+        now = self._now()
+        steady = self._steady.now().nanoseconds * 1e-9
+        for job, handle in list(self._goals.items()):
+            if handle.is_cancel_requested:
+                job.request_stop(Outcome.CANCELED, 'canceled by the client')
         metrics, self._metrics = self._metrics, []
-        position = self.position()
-        source = self._p('model_source')
-        for pulse_id, end, reason, _, _ in ends:
-            jump = self.runner.on_pulse_end(pulse_id, end, reason, position)
-            if jump is not None and jump.displacement is not None:
-                self._last_rise = jump.displacement.dy
-                if source == 'head_pose':
-                    self.runner.learn(jump.regime, jump.pulse, jump.displacement, jump.repeat)
         for m in metrics:
-            self._last_rise = m.net_rise
             last = self.runner.last_flight
-            if source == 'jump_metrics' and m.valid and last is not None:
+            if self._p('model_source') == 'jump_metrics' and m.valid and last is not None:
                 self.runner.learn(last.regime, last.pulse,
                                   Displacement(m.lateral_displacement, m.net_rise), last.repeat)
-        if self._ends and self.runner.busy:
-            return  # the pulse in flight is done but the head pose has not caught up yet
-        pulse = self.runner.poll(time.monotonic(), position)
+        jumps = self.runner.jumps_total
+        pulse = self.runner.poll(now, self._backend_problem(), steady)
         if pulse is not None:
             msg = pulse_to_msg(pulse)
             msg.header.stamp = self.get_clock().now().to_msg()
             self.pulse_pub.publish(msg)
-        if pulse is not None or ends or time.monotonic() - self._last_state > \
-                1.0 / self._p('state_rate'):
-            self._publish_state()
+            self._last_pulse_msg = msg
+        for job, handle in list(self._goals.items()):
+            self._maybe_feedback(job, handle)
+        if pulse is not None or jumps != self.runner.jumps_total or \
+                steady - self._last_state > 1.0 / self._p('state_rate'):
+            self._publish_state(steady)
 
-    def _publish_state(self) -> None:
-        self._last_state = time.monotonic()
+    def _maybe_feedback(self, job: SteerJob, handle: ServerGoalHandle) -> None:
+        seen = (len(job.jumps) + job.pulses_sent, job.waiting)
+        if self._feedback_seen.get(job) != seen and job.running:
+            self._feedback_seen[job] = seen
+            handle.publish_feedback(self._feedback(job))
+
+    def _publish_state(self, steady: float) -> None:
+        self._last_state = steady
         job = self.runner.job
         msg = GaitState()
         msg.header.stamp = self.get_clock().now().to_msg()
@@ -304,13 +350,13 @@ class GaitNode(Node):
         else:
             msg.mode = 'idle'
             msg.pulses_sent = job.pulses_sent if job is not None else 0
-        if self.runner.last_pulse is not None:
-            msg.last_pulse = pulse_to_msg(self.runner.last_pulse)
+        if self._last_pulse_msg is not None:
+            msg.last_pulse = self._last_pulse_msg
         self.state_pub.publish(msg)
 
     # ---- SetGait ------------------------------------------------------------------------------
-    def _on_set_gait(self, request: SetGait.Request,
-                     response: SetGait.Response) -> SetGait.Response:
+    async def _on_set_gait(self, request: SetGait.Request,
+                           response: SetGait.Response) -> SetGait.Response:
         try:
             regime = parse_regime(request.regime)
             if regime is Regime.STOP:
@@ -328,7 +374,7 @@ class GaitNode(Node):
             response.message = str(err)
             self.get_logger().warning(f'SetGait rejected: {err}')
             return response
-        self._wait_inputs(pose=False)
+        await self._first_motor_state(self._p('input_wait'))  # a node that just started
         problem = self._motors_problem()
         if problem is not None:
             response.accepted, response.message = False, problem
@@ -342,104 +388,115 @@ class GaitNode(Node):
         return response
 
     # ---- Steer --------------------------------------------------------------------------------
-    def _start_steer(self, goal: Steer.Goal) -> SteerJob:
-        """Validate a goal and make it the current job; PlanError names why it cannot run."""
-        self._wait_inputs(pose=True)
-        problem = self._motors_problem()
-        if problem is not None:
-            raise PlanError(problem)
-        position = self.position()
-        if position is None:
-            age = time.monotonic() - self._pose_time
-            raise PlanError(f'mocap stale: no head pose on {names.HEAD_POSE} for '
-                            + (f'{age:.2f} s' if math.isfinite(age) else 'ever')
-                            + f' (limit {self._p("mocap_timeout"):.2f} s)')
+    def _steer_job(self, goal: Steer.Goal) -> SteerJob:
+        """Make a job for a goal; PlanError names a goal that is malformed whatever the head."""
         cfg = self.planner_config
         if goal.tolerance != 0.0:
             if not (math.isfinite(goal.tolerance) and goal.tolerance > 0.0):
                 raise PlanError(f'tolerance {goal.tolerance} m must be a positive number')
             cfg = dataclasses.replace(cfg, tolerance=goal.tolerance)
+        target = (goal.target.x, goal.target.y)
+        if not all(math.isfinite(v) for v in target):
+            raise PlanError(f'goal {target} is not finite')
         obstacles = [Rect(o.x_min, o.y_min, o.x_max, o.y_max) for o in goal.obstacles]
-        with self.runner.lock:
-            gaits = Gaits({r: make_gait(r, self.settings) for r in STEER_REGIMES})
-            session = SteerSession((goal.target.x, goal.target.y), position, gaits, self.model,
-                                   obstacles, cfg, goal.max_pulses or cfg.max_pulses)
-            job = SteerJob(session)
-            self.runner.start(job, 'preempted by a newer steer goal')
-        self.get_logger().info(f'steering to ({goal.target.x:.3f}, {goal.target.y:.3f}) m: '
-                               f'{session.plan.describe()}')
-        return job
+        gaits = Gaits({r: make_gait(r, self.settings) for r in STEER_REGIMES})
+        budget = goal.max_pulses or cfg.max_pulses
+
+        def make_session(start: Point) -> SteerSession:
+            session = SteerSession(target, start, gaits, self.model, obstacles, cfg, budget)
+            self.get_logger().info(f'steering from ({start[0]:.3f}, {start[1]:.3f}) to '
+                                   f'({target[0]:.3f}, {target[1]:.3f}) m: '
+                                   f'{session.plan.describe()}')
+            return session
+
+        return SteerJob(make_session, check=self._motors_problem)
 
     def _feedback(self, job: SteerJob) -> Steer.Feedback:
         fb = Steer.Feedback()
+        newest = self.runner.poses.newest
         if self._pose is not None:
             fb.head_pose = self._pose
-            p = self._pose.pose.position
-            fb.distance_remaining = job.session.distance((p.x, p.y))
-        else:
-            fb.distance_remaining = math.nan
+        fb.distance_remaining = job.distance(newest.xy) if newest is not None else math.nan
         fb.pulses_sent = job.pulses_sent
         fb.regime = int(job.regime)
         fb.segment = job.segment
-        fb.last_rise = float(self._last_rise)
+        last = job.jumps[-1].displacement if job.jumps else None
+        fb.last_rise = last.dy if last is not None else math.nan
+        fb.status = job.waiting
         return fb
 
-    def _execute(self, goal_handle: ServerGoalHandle) -> Steer.Result:
-        started = time.monotonic()
-        result = Steer.Result()
+    async def _execute(self, goal_handle: ServerGoalHandle) -> Steer.Result:
+        started = self._steady.now().nanoseconds * 1e-9
+        goal = goal_handle.request
         try:
-            job = self._start_steer(goal_handle.request)
+            job = self._steer_job(goal)
         except (PlanError, GaitError, PulseError) as err:
-            result.message = str(err)
             self.get_logger().warning(f'steer goal aborted: {err}')
             goal_handle.abort()
-            return result
-        seen = -1
-        while not job.done.wait(0.02):
-            if goal_handle.is_cancel_requested:
-                with self.runner.lock:  # this goal's job only: it may have been preempted
-                    job.request_stop(Outcome.CANCELED, 'canceled by the client')
-            if len(job.jumps) != seen:
-                seen = len(job.jumps)
-                goal_handle.publish_feedback(self._feedback(job))
+            return self._result(goal, None, started, str(err))
+        ended = Future()
+        job.add_done_callback(lambda _job: ended.done() or ended.set_result(True))
+        self._goals[job] = goal_handle
+        self.runner.start(job, 'preempted by a newer steer goal')
+        try:
+            await ended
+        finally:
+            self._goals.pop(job, None)
+            self._feedback_seen.pop(job, None)
         goal_handle.publish_feedback(self._feedback(job))
-        if self._pose is not None:
-            p = self._pose.pose.position
-            result.final_position = PointMsg(x=p.x, y=p.y, z=0.0)
-            result.error = job.session.distance((p.x, p.y))
-        else:
-            result.error = math.nan
-        result.reached = job.outcome is Outcome.REACHED
-        result.pulses = job.pulses_sent
-        result.elapsed = time.monotonic() - started
-        result.message = job.message
-        self._finish_goal(goal_handle, job)
-        self.get_logger().info(f'steer goal {job.outcome.value}: {job.message}')
-        return result
-
-    @staticmethod
-    def _finish_goal(goal_handle: ServerGoalHandle, job: Job) -> None:
+        result = self._result(goal, job, started, job.message)
         if job.outcome is Outcome.REACHED:
             goal_handle.succeed()
         elif job.outcome is Outcome.CANCELED and goal_handle.status == GoalStatus.STATUS_CANCELING:
             goal_handle.canceled()
         else:
             goal_handle.abort()
+        self.get_logger().info(f'steer goal {job.outcome.value}: {job.message}')
+        return result
+
+    def _result(self, goal: Steer.Goal, job: SteerJob | None, started: float,
+                message: str) -> Steer.Result:
+        """Report where the head really is (NaN when it was never seen), whatever the outcome."""
+        result = Steer.Result(message=message)
+        newest = self.runner.poses.newest
+        if newest is not None:
+            result.final_position = PointMsg(x=newest.x, y=newest.y, z=0.0)
+            result.error = math.dist(newest.xy, (goal.target.x, goal.target.y))
+        else:
+            result.final_position = PointMsg(x=math.nan, y=math.nan, z=math.nan)
+            result.error = math.nan
+        result.reached = job is not None and job.outcome is Outcome.REACHED
+        result.pulses = job.pulses_sent if job is not None else 0
+        result.elapsed = self._steady.now().nanoseconds * 1e-9 - started
+        return result
+
+    def shut_down(self, executor: SingleThreadedExecutor) -> None:
+        """End the running job with no further pulse and let its goal report that it ended."""
+        self.runner.abandon(Outcome.CANCELED, 'canceled: the gait node is shutting down')
+        deadline = time.monotonic() + SHUTDOWN_WAIT
+        while self._goals and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+
+
+def _seconds(stamp: object) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
 
 
 def main(args: list[str] | None = None) -> None:
-    """Run the gait node; steering goals get worker threads so they do not block the inputs."""
-    # Ctrl-C raises KeyboardInterrupt in the spinning thread; rclpy's own handler would shut
-    # the context down under the worker threads (RCLError from the wait set).
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    """Run the gait node until Ctrl-C or SIGTERM (a running goal is ended first)."""
+    init_keeping_context(args)
     node = GaitNode()
-    executor = InlineGroupExecutor(node.io)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node, executor=executor)
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        try:
+            node.shut_down(executor)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass  # a second Ctrl-C: go now
     finally:
-        executor.shutdown(timeout_sec=1.0)
+        executor.shutdown(timeout_sec=0.0)
         node.destroy_node()
         rclpy.try_shutdown()
 

@@ -82,6 +82,9 @@ class PlannerConfig:
     max_pulses: int = 200  # pulse budget per goal
     obstacle_margin: float = 0.02  # [m], clearance kept from obstacles by the head
     reversal_penalty: int = 3  # [pulses], cost of reversing the running lateral direction
+    # The robot can only climb: no plan may put the head above goal y + tolerance at this many
+    # standard deviations of the predicted rise.
+    overshoot_sigmas: float = 2.0
 
 
 _ZERO = Displacement(0.0, 0.0)
@@ -93,11 +96,12 @@ class Stride:
 
     first: Displacement
     next: Displacement
+    sigma: float = 0.0  # [m], standard deviation of one pulse's rise
 
     @classmethod
-    def same(cls, step: Displacement) -> Stride:
+    def same(cls, step: Displacement, sigma: float = 0.0) -> Stride:
         """Return a stride whose first pulse moves like the others."""
-        return cls(step, step)
+        return cls(step, step, sigma)
 
     def lead(self, continuing: bool) -> Displacement:
         """Return the first pulse's step; ``continuing`` when the regime is already running."""
@@ -167,6 +171,7 @@ class Plan:
     end: Point
     error: float  # [m], predicted distance from the goal at the end
     candidates: int = field(default=0, compare=False)  # candidate plans evaluated
+    overshoot_blocked: int = field(default=0, compare=False)  # candidates that could overshoot
 
     @property
     def pulses(self) -> int:
@@ -258,6 +263,28 @@ def _candidates(start: Point, goal: Point, column: float, clear: bool, steps: St
             yield segments + tail
 
 
+def _stride_of(steps: Steps, regime: Regime) -> Stride:
+    if regime is Regime.LATERAL_LEFT:
+        return steps.left
+    if regime is Regime.LATERAL_RIGHT:
+        return steps.right
+    return steps.vertical[0]
+
+
+def _next_peak(segments: Sequence[Segment], steps: Steps, sigmas: float) -> float:
+    """Return the highest head y [m] the plan's next pulse may reach at ``sigmas`` deviations.
+
+    The loop replans after every jump from the measured head, so only the pulse sent now has to
+    be bounded: later ones are checked when their turn comes, from where the head really is.
+    A first pulse too risky for the goal's ceiling leaves the smaller pulses (lateral ones) to
+    make the last approach.
+    """
+    seg = segments[0]
+    stride = _stride_of(steps, seg.regime)
+    dy = (seg.end[1] - seg.start[1]) if seg.pulses == 1 else max(stride.first.dy, stride.next.dy)
+    return seg.start[1] + dy + sigmas * stride.sigma
+
+
 def _collides(segments: Sequence[Segment], plain: Sequence[Rect],
               swayed: Sequence[Rect]) -> bool:
     """Return True when a segment hits an obstacle (pre-inflated; vertical ones by the sway)."""
@@ -330,6 +357,8 @@ def plan_path(start: Point, goal: Point, steps: Steps, obstacles: Sequence[Rect]
     best: tuple[tuple[float, ...], list[Segment]] | None = None
     blocked = 0
     evaluated = 0
+    overshoot = 0
+    ceiling = goal[1] + config.tolerance
     for column, clear in columns:
         for segments in _candidates(start, goal, column, clear, steps, current):
             evaluated += 1
@@ -345,21 +374,28 @@ def plan_path(start: Point, goal: Point, steps: Steps, obstacles: Sequence[Rect]
             # One tolerance of error beyond the tolerance weighs as much as EXCESS_WEIGHT pulses:
             # a lexicographic order would trade many pulses for a millimetre.
             excess = max(error - config.tolerance, 0.0) / config.tolerance
-            cost = (pulses + reverse + EXCESS_WEIGHT * excess, switch,
-                    len(segments), error)
+            # Ending inside the tolerance comes first: otherwise, just outside it, staying put
+            # (a small excess, no pulse) would beat every plan that gets there.
+            cost = (0.0 if excess == 0.0 else 1.0, pulses + reverse + EXCESS_WEIGHT * excess,
+                    switch, len(segments), error)
             if best is not None and cost >= best[0]:
                 continue  # checking collisions is the expensive part: only for a better plan
+            if segments and _next_peak(segments, steps, config.overshoot_sigmas) > ceiling:
+                overshoot += 1  # a climb cannot be undone: never risk ending above the goal
+                continue
             if not all(config.wall.contains(s.end) for s in segments) or \
                     _collides(segments, plain, swayed):
                 blocked += 1
                 continue
             best = (cost, segments)
+    if best is None and overshoot:
+        return Plan((), start, math.dist(start, goal), evaluated, overshoot)
     if best is None:
         raise PlanError(f'no collision-free path inside the wall bounds: all {blocked} candidate '
                         'plans hit an obstacle or leave the wall')
     segments = best[1]
     plan = Plan(tuple(segments), segments[-1].end if segments else start, best[0][-1],
-                evaluated)
+                evaluated, overshoot)
     if plan.pulses > budget:
         raise PlanError(f'unreachable in the pulse budget: needs {plan.pulses} pulses, '
                         f'{budget} left')

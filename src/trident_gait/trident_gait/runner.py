@@ -1,21 +1,27 @@
 """Pulse life cycle and gait/steer jobs, independent of ROS (pure core).
 
-The node feeds the runner what it heard (pulse status, head position, time) and publishes the
-pulse the runner returns. One pulse is in flight at a time: the next goes out only after the
-backend reports the last one DONE, and one never reported done times out.
+The node feeds the runner what it heard (pulse status and head poses, with their stamps) and the
+backend's clock, and publishes the pulse the runner returns. One pulse is in flight at a time:
+the next goes out only after the backend reports the last one DONE, and one never reported done
+times out.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 import enum
 import math
 import threading
 
+from trident_common import names
 from trident_common.pulse import Pulse
 from trident_gait.displacement import Displacement, DisplacementModel, pulse_key
-from trident_gait.planner import Point
+from trident_gait.planner import PlanError, Point
+from trident_gait.poses import PoseHistory, StampedPoint
 from trident_gait.regimes import GaitSpec, Regime, pulse_duration
 from trident_gait.steering import SteerSession
+
+CLOCK_MISMATCH = 3600.0  # [s] a pose this far from now is stamped in another clock
 
 
 class Outcome(enum.Enum):
@@ -51,6 +57,7 @@ class Job:
     """A run of pulses; subclasses choose the next pulse."""
 
     mode = 'idle'
+    needs_pose = False  # the next pulse depends on where the head is
 
     def __init__(self) -> None:
         self.outcome = Outcome.RUNNING
@@ -59,7 +66,17 @@ class Job:
         self.pulses_sent = 0
         self.jumps: list[Jump] = []
         self.done = threading.Event()
+        self.waiting = ''  # why no pulse is going out now, for feedback ('' = not waiting)
+        self.wait_since: float | None = None  # [s] backend clock
         self._stop: tuple[Outcome, str] | None = None
+        self._on_done: list[Callable[[Job], None]] = []
+
+    def add_done_callback(self, callback: Callable[[Job], None]) -> None:
+        """Call ``callback(job)`` when the job ends (at once if it has)."""
+        if self.running:
+            self._on_done.append(callback)
+        else:
+            callback(self)
 
     @property
     def running(self) -> bool:
@@ -86,7 +103,11 @@ class Job:
         if self.running:
             self.outcome, self.message = outcome, message
             self.regime = Regime.STOP
+            self.waiting = ''
             self.done.set()
+            callbacks, self._on_done = self._on_done, []
+            for callback in callbacks:
+                callback(self)
 
     def next_pulse(self, position: Point | None, pulse_id: int) -> tuple[Pulse, Regime] | None:
         """Return the next pulse, or finish the job and return None."""
@@ -132,30 +153,56 @@ class GaitJob(Job):
 
 
 class SteerJob(Job):
-    """Closed-loop steering towards a goal, replanning from the head position every jump."""
+    """Closed-loop steering towards a goal, replanning from the head position every jump.
+
+    The session (and its first plan) is made from the first head pose that is ready, so a goal
+    sent while mocap is still catching up waits instead of being refused.
+    """
 
     mode = 'steer'
+    needs_pose = True
 
-    def __init__(self, session: SteerSession) -> None:
+    def __init__(self, make_session: Callable[[Point], SteerSession],
+                 check: Callable[[], str | None] = lambda: None) -> None:
+        """Make a job that plans once the head is seen.
+
+        :param make_session: plan from the start position; raises PlanError if infeasible
+        :param check: called before the first pulse; a returned reason fails the job
+        """
         super().__init__()
-        self.session = session
+        self.make_session = make_session
+        self.check = check
+        self.session: SteerSession | None = None
 
     @property
     def segment(self) -> str:
         """Return the plan from here, e.g. ``'lateral_left x3 > vertical x20'``."""
-        plan = self.session.plan
+        plan = self.session.plan if self.session is not None else None
         return plan.describe() if plan is not None else ''
 
     @property
     def pulses_remaining(self) -> int:
         """Return the pulses left in the current plan."""
-        plan = self.session.plan
+        plan = self.session.plan if self.session is not None else None
         return plan.pulses if plan is not None else 0
+
+    def distance(self, position: Point) -> float:
+        """Return the distance from ``position`` to the goal [m] (NaN before the first plan)."""
+        return self.session.distance(position) if self.session is not None else math.nan
 
     def _choose(self, position: Point | None, pulse_id: int) -> tuple[Pulse, Regime] | None:
         if position is None:
-            self.finish(Outcome.FAILED, 'mocap stale: no recent head pose')
-            return None
+            raise ValueError('a steer job needs a head position')
+        if self.session is None:
+            problem = self.check()
+            if problem is not None:
+                self.finish(Outcome.FAILED, problem)
+                return None
+            try:
+                self.session = self.make_session(position)
+            except PlanError as err:
+                self.finish(Outcome.FAILED, str(err))
+                return None
         decision = self.session.decide(position, pulse_id)
         if decision.pulse is None:
             self.finish(Outcome.REACHED if decision.reached else Outcome.FAILED,
@@ -164,33 +211,68 @@ class SteerJob(Job):
         return decision.pulse, decision.regime
 
 
+@dataclass(frozen=True)
+class Timing:
+    """How long the runner waits, in the backend's clock unless named otherwise [s]."""
+
+    timeout_factor: float = 3.0  # a pulse not reported done by factor * duration + margin ...
+    timeout_margin: float = 1.0  # ... after it was sent has timed out
+    settle: float = 0.05  # after DONE, the head pose counts as the pulse's end from here on
+    mocap_timeout: float = 0.5  # a head pose older than this is stale (data age)
+    mocap_grace: float = 5.0  # stale mocap this long aborts a steer goal
+    backend_grace: float = 5.0  # a backend silent this long (steady clock) aborts the job
+
+    def __post_init__(self) -> None:
+        for name in ('timeout_factor', 'timeout_margin', 'settle', 'mocap_timeout',
+                     'mocap_grace', 'backend_grace'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f'{name} = {value!r} s must be a finite number >= 0')
+
+
 @dataclass
-class InFlight:
-    """The pulse the backend is running."""
+class Flight:
+    """One pulse sent to the backend, and the stamps that bound its measurement [s]."""
 
     pulse: Pulse
     regime: Regime
     job: Job
-    start: Point | None  # head position when sent
-    deadline: float  # [s], monotonic time after which it times out
+    sent: float  # when it was published
+    deadline: float  # not reported done by then: timed out
     repeat: bool = True  # the previous pulse ran the same regime
+    start_after: float = -math.inf  # a start pose older than this may predate the last landing
+    start: StampedPoint | None = None  # the head at rest before the pulse
+    ended: float | None = None  # stamp of its DONE
+    ceiling: float = math.inf  # the next pulse's send time: the head moves again after it
 
 
 class Runner:
-    """Sends one pulse at a time for the current job; thread-safe behind ``lock``."""
+    """Sends one pulse at a time for the current job and measures each from stamped poses.
 
-    def __init__(self, model: DisplacementModel | None = None, timeout_factor: float = 3.0,
-                 timeout_margin: float = 1.0, first_id: int = 1) -> None:
+    Time is the backend's clock throughout (``/clock`` with ``use_sim_time``): a pulse's
+    displacement is the head pose stamped after its DONE (plus ``settle``) minus the pose
+    stamped before it was sent, so late, bursty or reordered poses never hide a jump or merge
+    two. A steer job decides its next pulse only from a pose stamped after the last pulse
+    settled; until one arrives it waits, and only after ``mocap_grace`` does it give up.
+    """
+
+    def __init__(self, model: DisplacementModel | None = None, timing: Timing = Timing(),
+                 first_id: int = 1, learn_from_poses: bool = True) -> None:
         self.lock = threading.RLock()
         self.model = model
-        self.timeout_factor = timeout_factor
-        self.timeout_margin = timeout_margin
+        self.timing = timing
+        self.learn_from_poses = learn_from_poses
+        self.poses = PoseHistory()
         self.job: Job | None = None
-        self.in_flight: InFlight | None = None
+        self.in_flight: Flight | None = None
+        self.unmeasured: list[Flight] = []
         self.last_pulse: Pulse | None = None
-        self.last_flight: InFlight | None = None  # the pulse in flight or the last one sent
+        self.last_flight: Flight | None = None  # the pulse in flight or the last one sent
+        self.last_jump: Jump | None = None
+        self.last_end = -math.inf  # stamp of the last DONE
         self.next_id = first_id
         self.jumps_total = 0
+        self._silent_since: float | None = None
 
     def start(self, job: Job, reason: str = 'preempted by a newer request') -> None:
         """Make ``job`` current; the previous job is preempted (the pulse in flight finishes)."""
@@ -205,30 +287,41 @@ class Runner:
             if self.job is not None:
                 self.job.request_stop(outcome, message)
 
+    def abandon(self, outcome: Outcome, message: str) -> None:
+        """End the current job now and forget the pulse in flight (the node is going away)."""
+        with self.lock:
+            if self.job is not None:
+                self.job.finish(outcome, message)
+            self.in_flight = None
+
     @property
     def busy(self) -> bool:
         """Return True while a pulse is in flight."""
         return self.in_flight is not None
 
-    def on_pulse_end(self, pulse_id: int, end: PulseEnd, reason: str,
-                     position: Point | None) -> Jump | None:
-        """Handle a terminal PulseStatus; returns the completed jump for DONE."""
+    def add_pose(self, t: float, x: float, y: float) -> bool:
+        """Record a head position [m] stamped ``t`` [s]; False for a non-finite one."""
+        with self.lock:
+            return self.poses.add(t, x, y)
+
+    def on_pulse_end(self, pulse_id: int, end: PulseEnd, reason: str, stamp: float) -> bool:
+        """Handle a terminal PulseStatus stamped ``stamp``; False if not the pulse in flight.
+
+        A DONE pulse is measured later, once poses stamped after it have arrived (``poll``).
+        """
         with self.lock:
             flight = self.in_flight
             if flight is None or flight.pulse.id != pulse_id:
-                return None
+                return False
             self.in_flight = None
             if end is not PulseEnd.DONE:
                 flight.job.finish(Outcome.FAILED, f'pulse {pulse_id} {end.value} by the backend: '
                                   f'{reason or "no reason given"}')
-                return None
-            disp = None
-            if flight.start is not None and position is not None:
-                disp = Displacement(position[0] - flight.start[0], position[1] - flight.start[1])
-            jump = Jump(flight.pulse, flight.regime, disp, flight.repeat)
-            flight.job.jumps.append(jump)
-            self.jumps_total += 1
-            return jump
+                return True
+            flight.ended = stamp
+            self.last_end = max(self.last_end, stamp)
+            self.unmeasured.append(flight)
+            return True
 
     def learn(self, regime: Regime, pulse: Pulse, measured: Displacement,
               repeat: bool = True) -> bool:
@@ -242,35 +335,137 @@ class Runner:
             self.model.update(key, measured)
             return True
 
-    def poll(self, now: float, position: Point | None) -> Pulse | None:
-        """Time out a lost pulse, or pick the next pulse to publish (None: nothing to send).
+    def poll(self, now: float, backend_problem: str | None = None,
+             steady: float | None = None) -> Pulse | None:
+        """Measure finished pulses, time out a lost one, or pick the next pulse to publish.
 
-        :param now: monotonic time [s]
-        :param position: latest fresh head position, None when mocap is stale
+        :param now: the backend's clock [s] (the node's ROS clock)
+        :param backend_problem: why the backend looks silent, None while it reports
+        :param steady: monotonic time [s] for the backend grace period (its clock may stop)
+        :return: the pulse to publish, None when there is nothing to send
         """
         with self.lock:
+            self._measure(now)
+            if self._backend_silent(backend_problem, now if steady is None else steady):
+                return None
             flight = self.in_flight
             if flight is not None:
                 if now > flight.deadline:
                     self.in_flight = None
                     flight.job.finish(Outcome.FAILED, f'pulse {flight.pulse.id} timed out: not '
-                                      f'reported done within '
-                                      f'{self._timeout(flight.pulse):.2f} s')
+                                      f'reported done within {self._timeout(flight.pulse):.2f} s')
                 return None
             job = self.job
             if job is None or not job.running:
                 return None
-            chosen = job.next_pulse(position, self.next_id)
+            pose = None
+            if job.needs_pose:
+                pose = self._ready_pose(job, now)
+                if pose is None:
+                    return None
+            chosen = job.next_pulse(None if pose is None else pose.xy, self.next_id)
             if chosen is None:
                 return None
-            pulse, regime = chosen
-            self.next_id += 1
-            last = self.last_flight
-            self.in_flight = InFlight(pulse, regime, job, position, now + self._timeout(pulse),
-                                      repeat=last is not None and last.regime is regime)
-            self.last_pulse = pulse
-            self.last_flight = self.in_flight
-            return pulse
+            return self._send(job, chosen, now, pose)
+
+    # ---- internals ----------------------------------------------------------------------------
+    def _send(self, job: Job, chosen: tuple[Pulse, Regime], now: float,
+              pose: StampedPoint | None) -> Pulse:
+        pulse, regime = chosen
+        self.next_id += 1
+        last = self.last_flight
+        if last is not None and last.ceiling == math.inf:
+            last.ceiling = now
+        t = self.timing
+        start_after = last.ended - t.settle if last is not None and last.ended is not None \
+            else now - t.mocap_timeout
+        self.in_flight = Flight(pulse, regime, job, now, now + self._timeout(pulse),
+                                repeat=last is not None and last.regime is regime,
+                                start_after=start_after, start=pose)
+        self.last_pulse = pulse
+        self.last_flight = self.in_flight
+        return pulse
+
+    def _ready_pose(self, job: Job, now: float) -> StampedPoint | None:
+        """Return a pose stamped after the last pulse settled, or note why the job waits."""
+        t = self.timing
+        if job.wait_since is None:
+            job.wait_since = now
+        ready_after = max(self.last_end + t.settle, job.wait_since - t.mocap_timeout)
+        newest = self.poses.newest
+        if newest is not None and newest.t >= ready_after and not self.unmeasured:
+            job.wait_since, job.waiting = None, ''
+            return newest
+        age = self.poses.age(now)
+        job.waiting = ('waiting for mocap: ' + (f'last pose {age:.1f} s old' if math.isfinite(age)
+                                                else 'no head pose yet'))
+        if math.isfinite(age) and abs(age) > CLOCK_MISMATCH:
+            job.waiting += (" (its stamps are in another clock than this node's: with a sim "
+                            'publishing /clock, run every node with use_sim_time)')
+        if now - job.wait_since > t.mocap_grace:
+            job.finish(Outcome.FAILED, f'mocap stale: on {names.HEAD_POSE} ' + (
+                f'the last head pose is {age:.1f} s old' if math.isfinite(age) else 'no head pose')
+                + f', longer than the grace period mocap_grace = {t.mocap_grace:.1f} s')
+        return None
+
+    def _backend_silent(self, problem: str | None, steady: float) -> bool:
+        """Pause while the backend is silent; past ``backend_grace`` the job fails."""
+        job = self.job
+        if problem is None:
+            if self._silent_since is not None:
+                paused = steady - self._silent_since
+                if self.in_flight is not None:
+                    self.in_flight.deadline += paused  # a silent backend did not lose the pulse
+                self._silent_since = None
+                if job is not None:
+                    job.waiting = ''
+            return False
+        if self._silent_since is None:
+            self._silent_since = steady
+        if job is not None and job.running:
+            job.waiting = f'waiting for the backend: {problem}'
+            if steady - self._silent_since > self.timing.backend_grace:
+                self.in_flight = None
+                job.finish(Outcome.FAILED, f'backend silent: {problem}, longer than the grace '
+                           f'period backend_grace = {self.timing.backend_grace:.1f} s')
+        return True
+
+    def _measure(self, now: float) -> None:
+        """Turn DONE pulses into jumps once poses stamped around them have arrived."""
+        t = self.timing
+        newest = self.poses.newest
+        for flight in list(self.unmeasured):
+            assert flight.ended is not None
+            expired = now - flight.ended > t.mocap_grace
+            end = self.poses.at_or_after(flight.ended + t.settle)
+            if end is not None and end.t > flight.ceiling:
+                end = None  # the next pulse had started: not the head at rest
+            if end is None:
+                closed = newest is not None and newest.t >= flight.ceiling
+                if not (closed or expired):
+                    continue  # the poses after this pulse have not arrived yet
+                # Feed-forward gaits send the next pulse at once: the last pose before it,
+                # if it is from the rest after this pulse, is the end.
+                last = self.poses.at_or_before(flight.ceiling)
+                end = last if last is not None and last.t >= flight.ended - t.settle else None
+            start = flight.start
+            if start is None:
+                before = self.poses.at_or_before(flight.sent)
+                start = before if before is not None and before.t >= flight.start_after else None
+            self.unmeasured.remove(flight)
+            self._complete(flight, start, end)
+
+    def _complete(self, flight: Flight, start: StampedPoint | None,
+                  end: StampedPoint | None) -> None:
+        disp = None
+        if start is not None and end is not None:
+            disp = Displacement(end.x - start.x, end.y - start.y)
+        jump = Jump(flight.pulse, flight.regime, disp, flight.repeat)
+        flight.job.jumps.append(jump)
+        self.jumps_total += 1
+        self.last_jump = jump
+        if disp is not None and self.learn_from_poses:
+            self.learn(flight.regime, flight.pulse, disp, flight.repeat)
 
     def _timeout(self, pulse: Pulse) -> float:
-        return self.timeout_factor * pulse_duration(pulse) + self.timeout_margin
+        return self.timing.timeout_factor * pulse_duration(pulse) + self.timing.timeout_margin

@@ -58,8 +58,9 @@ class Gaits:
         """Return the per-pulse strides the planner uses, with VERTICAL's sign order."""
         def stride(regime: Regime, ahead: int = 0) -> Stride:
             pulse = self.gaits[regime].pulse(self.index[regime] + ahead)
-            return Stride(model.expected(pulse_key(regime, pulse, False)),
-                          model.expected(pulse_key(regime, pulse, True)))
+            first, rest = pulse_key(regime, pulse, False), pulse_key(regime, pulse, True)
+            return Stride(model.expected(first), model.expected(rest),
+                          max(model.spread(first).dy, model.spread(rest).dy))
 
         return Steps(left=stride(Regime.LATERAL_LEFT), right=stride(Regime.LATERAL_RIGHT),
                      vertical=(stride(Regime.VERTICAL), stride(Regime.VERTICAL, 1)))
@@ -108,7 +109,9 @@ class SteerSession:
             return self._finish(False, f'{err} ({dist:.3f} m from the goal)')
         segment = self.plan.first
         if segment is None:
-            return self._finish(False, f'cannot get closer: {dist:.3f} m from the goal, '
+            why = (' without risking a climb past the goal (overshoot_sigmas '
+                   f'{self.config.overshoot_sigmas:g})' if self.plan.overshoot_blocked else '')
+            return self._finish(False, f'cannot get closer{why}: {dist:.3f} m from the goal, '
                                 f'tolerance {self.config.tolerance:.3f} m')
         self.regime = segment.regime
         self.pulses_sent += 1
