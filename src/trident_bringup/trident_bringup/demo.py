@@ -26,6 +26,8 @@ from trident_bringup.description import (
 from trident_bringup.launcher import Bringup, LaunchError, executable_path
 from trident_bringup.motors import MotorCommandError, other_backend, set_motors
 from trident_bringup.readiness import wait_for_subscriber
+from trident_gait.commander import CommanderError, TridentCommander, describe_result
+from trident_gait.steer_cli import progress_line
 
 GOAL = (0.0, 0.40)  # [m] wall frame: 40 cm straight up ...
 OBSTACLE = (-0.06, 0.12, 0.06, 0.22)  # [m] ... with a 12 cm x 10 cm block in the way
@@ -71,6 +73,43 @@ def run_tool(package: str, executable: str, args: list[str], log: pathlib.Path) 
     return proc.returncode, lines
 
 
+def steer(ns: argparse.Namespace, obstacles: list, log: pathlib.Path) -> tuple[int, list[str]]:
+    """Steer with the library the ``steer`` CLI is built on; read the result from the action."""
+    steer_args = ['--goal', f'{ns.goal[0]:g}', f'{ns.goal[1]:g}', '--tolerance',
+                  f'{ns.tolerance:g}', '--timeout', f'{ns.timeout:g}']
+    for o in obstacles:
+        steer_args += ['--obstacle', *(f'{v:g}' for v in o)]
+    say(f'$ ros2 run trident_gait steer {shlex.join(steer_args)}')
+    lines: list[str] = []
+
+    def echo(line: str) -> None:
+        print('  ' + line, flush=True)
+        lines.append(line)
+
+    commander = TridentCommander('trident_demo')
+    try:
+        if not commander.wait_until_ready(30.0) or not commander.steer_to(
+                ns.goal[0], ns.goal[1], tolerance=ns.tolerance,
+                obstacles=[tuple(o) for o in obstacles], timeout=30.0,
+                on_feedback=lambda fb: echo(progress_line(fb))):
+            echo('steer: the gait node did not take the goal')
+            return 2, lines
+        result = commander.wait(ns.timeout)
+        if result is None:
+            canceled = commander.cancel()
+            echo(f'steer: timed out after {ns.timeout:g} s'
+                 + (f'; canceled: {canceled.message}' if canceled is not None else ''))
+            return 3, lines
+        echo(f'steer: {describe_result(result)}')
+        return (0 if result.reached else 1), lines
+    except CommanderError as err:
+        echo(f'steer: {err}')
+        return 2, lines
+    finally:
+        commander.destroy()
+        log.write_text('\n'.join(lines) + '\n')
+
+
 def main(args: list[str] | None = None) -> int:
     """Run the demo; return 0 when the goal was reached and everything was written."""
     ns = build_parser().parse_args(sys.argv[1:] if args is None else args)
@@ -106,12 +145,7 @@ def main(args: list[str] | None = None) -> int:
         say("$ ros2 service call /trident/enable std_srvs/srv/SetBool '{data: true}'")
         say('  ' + set_motors(True, timeout=30.0))
         say('== 3. steer to the goal around the obstacle')
-        steer_args = ['--goal', f'{ns.goal[0]:g}', f'{ns.goal[1]:g}', '--tolerance',
-                      f'{ns.tolerance:g}', '--timeout', f'{ns.timeout:g}']
-        for o in obstacles:
-            steer_args += ['--obstacle', *(f'{v:g}' for v in o)]
-        steer_code, steer_lines = run_tool('trident_gait', 'steer', steer_args,
-                                           out / 'steer.log')
+        steer_code, steer_lines = steer(ns, obstacles, out / 'steer.log')
     except (LaunchError, MotorCommandError) as exc:
         print(f'demo: {exc}', file=sys.stderr)
     except KeyboardInterrupt:
@@ -131,8 +165,7 @@ def main(args: list[str] | None = None) -> int:
     digest = read_digest(bag)
     plot_path(digest, ns.goal, obstacles, ns.tolerance, out / 'head_path.png')
     plot_jumps(digest, out / 'jumps.png')
-    result = next((line for line in reversed(steer_lines) if line.startswith('steer:')),
-                  'steer produced no result line')
+    result = steer_lines[-1] if steer_lines else 'steer produced no result'
     summary = summary_text(digest, goal=ns.goal, obstacles=obstacles, steer_line=result,
                            steer_code=steer_code, wall_time=time.monotonic() - started,
                            real_time_factor=ns.real_time_factor)

@@ -7,9 +7,9 @@ import time
 
 import pytest
 
+from trident_gait.commander import steer_goal
 from trident_gait.set_gait_cli import make_request
 from trident_gait.set_gait_cli import parse_args as parse_set_gait
-from trident_gait.steer_cli import make_goal
 from trident_gait.steer_cli import parse_args as parse_steer
 
 
@@ -33,11 +33,13 @@ def test_set_gait_cli_converts_degrees_to_si():
     assert req.omega_c == pytest.approx(-1200 * math.pi / 180)
 
 
-def test_steer_cli_builds_relative_goals_with_obstacles():
+def test_steer_cli_parses_goals_and_obstacles_into_a_goal_message():
     args = parse_steer(['--goal', '0.1', '0.3', '--relative', '--obstacle', '0', '0.1', '0.2',
                         '0.2', '--obstacle', '-1', '1', '-0.5', '1.5', '--tolerance', '0.02'])
-    goal = make_goal(args, origin=(0.5, 1.0))
+    assert args.relative
+    goal = steer_goal((args.goal[0] + 0.5, args.goal[1] + 1.0), args.tolerance, args.obstacle)
     assert (goal.target.x, goal.target.y) == (pytest.approx(0.6), pytest.approx(1.3))
+    # obstacles stay in the wall frame: a relative goal does not move them
     assert len(goal.obstacles) == 2 and goal.obstacles[1].y_max == 1.5
     assert goal.tolerance == 0.02
 
@@ -76,9 +78,13 @@ def test_steer_cli_ctrl_c_cancels_the_goal(processes, fake_backend):
     assert rc == 130, processes.output(proc)
     sent = len(backend.received)
     assert 'canceled: canceled by the client' in processes.output(proc)
-    time.sleep(0.6)
-    assert len(backend.received) <= sent + 1
+    # The goal has ended, so the gait node sends nothing more: once the pulse in flight is done
+    # the backend stays idle with at most that one pulse added.
+    deadline = time.monotonic() + 10.0
+    while (backend.current is not None or backend.queue) and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert backend.current is None and not backend.queue
+    assert len(backend.received) <= sent + 1
 
 
 def test_steer_cli_without_gait_node_exits_two(processes):

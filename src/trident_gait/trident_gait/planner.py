@@ -190,6 +190,7 @@ class Plan:
 
 _LATERALS = {Regime.LATERAL_LEFT, Regime.LATERAL_RIGHT}
 EXCESS_WEIGHT = 20.0  # [pulses per tolerance] of predicted error beyond the tolerance
+STAY_PENALTY = 2.0  # [pulses], cost of ending outside the tolerance without trying
 
 
 def _count(distance: float, step: float) -> int:
@@ -374,10 +375,11 @@ def plan_path(start: Point, goal: Point, steps: Steps, obstacles: Sequence[Rect]
             # One tolerance of error beyond the tolerance weighs as much as EXCESS_WEIGHT pulses:
             # a lexicographic order would trade many pulses for a millimetre.
             excess = max(error - config.tolerance, 0.0) / config.tolerance
-            # Ending inside the tolerance comes first: otherwise, just outside it, staying put
-            # (a small excess, no pulse) would beat every plan that gets there.
-            cost = (0.0 if excess == 0.0 else 1.0, pulses + reverse + EXCESS_WEIGHT * excess,
-                    switch, len(segments), error)
+            # Staying put outside the tolerance is not free: just outside it, a small excess
+            # and no pulse would otherwise beat every plan that gets there.
+            stuck = STAY_PENALTY if not segments and excess > 0.0 else 0.0
+            cost = (pulses + reverse + EXCESS_WEIGHT * excess + stuck, switch,
+                    len(segments), error)
             if best is not None and cost >= best[0]:
                 continue  # checking collisions is the expensive part: only for a better plan
             if segments and _next_peak(segments, steps, config.overshoot_sigmas) > ceiling:

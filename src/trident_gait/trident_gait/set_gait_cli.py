@@ -9,13 +9,11 @@ import argparse
 from collections.abc import Sequence
 import math
 import sys
-import time
 
-import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.utilities import remove_ros_args
 
-from trident_common import names
+from trident_gait.commander import CommanderError, TridentCommander
 from trident_gait.regimes import Regime
 from trident_msgs.srv import SetGait
 
@@ -54,23 +52,12 @@ def main(args: list[str] | None = None) -> int:
     """Entry point; ``--ros-args ...`` is passed through to rclpy."""
     argv = sys.argv if args is None else args
     options = parse_args(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
-    node = rclpy.create_node('set_gait_cli')
+    commander = TridentCommander('set_gait_cli', args=argv)
     code = 130
     try:
-        client = node.create_client(SetGait, names.SET_GAIT)
-        if not client.wait_for_service(timeout_sec=options.timeout):
-            print(f'set_gait: no service {names.SET_GAIT} (is gait_node running?)',
-                  file=sys.stderr)
-            return 2
-        future = client.call_async(make_request(options))
-        end = time.monotonic() + options.timeout
-        while not future.done() and time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        if not future.done():
-            print('set_gait: the gait node did not answer', file=sys.stderr)
-            return 2
-        res = future.result()
+        req = make_request(options)
+        res = commander.set_gait(Regime(req.regime), req.pulses, req.gamma_max, req.omega_c,
+                                 req.omega_e, req.rest_time, timeout=options.timeout)
         if not res.accepted:
             print(f'set_gait: rejected: {res.message}', file=sys.stderr)
             return 1
@@ -81,11 +68,13 @@ def main(args: list[str] | None = None) -> int:
                   f'{p.omega_c:+.3f} rad/s, omega_e {p.omega_e:.3f} rad/s, rest '
                   f'{p.rest_time:.3f} s')
         code = 0
+    except CommanderError as err:
+        print(f'set_gait: {err}', file=sys.stderr)
+        code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        commander.destroy()
     return code
 
 

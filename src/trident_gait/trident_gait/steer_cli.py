@@ -9,20 +9,14 @@ import argparse
 from collections.abc import Sequence
 import math
 import sys
-import time
 
-from geometry_msgs.msg import Point, PoseStamped
-import rclpy
-from rclpy.action import ActionClient
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
+from rclpy.executors import ExternalShutdownException
 from rclpy.utilities import remove_ros_args
 
-from trident_common import names, qos
+from trident_common import names
+from trident_gait.commander import CommanderError, TridentCommander, describe_result
 from trident_gait.regimes import Regime
 from trident_msgs.action import Steer
-from trident_msgs.msg import Obstacle
 
 EXIT_REACHED, EXIT_FAILED, EXIT_UNAVAILABLE, EXIT_TIMEOUT, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -59,15 +53,6 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     return args
 
 
-def make_goal(args: argparse.Namespace, origin: tuple[float, float] = (0.0, 0.0)) -> Steer.Goal:
-    """Build the action goal; ``origin`` is added for ``--relative``."""
-    x, y = args.goal[0] + origin[0], args.goal[1] + origin[1]
-    return Steer.Goal(target=Point(x=x, y=y, z=0.0), tolerance=args.tolerance,
-                      max_pulses=args.max_pulses,
-                      obstacles=[Obstacle(x_min=o[0], y_min=o[1], x_max=o[2], y_max=o[3])
-                                 for o in args.obstacle])
-
-
 def progress_line(fb: Steer.Feedback) -> str:
     """Return one line of live progress."""
     try:
@@ -75,98 +60,63 @@ def progress_line(fb: Steer.Feedback) -> str:
     except ValueError:
         regime = str(fb.regime)
     rise = f'{fb.last_rise * 1000:+.1f} mm' if math.isfinite(fb.last_rise) else '-'
-    return (f'distance {fb.distance_remaining:.3f} m | {regime} | pulses {fb.pulses_sent} | '
+    line = (f'distance {fb.distance_remaining:.3f} m | {regime} | pulses {fb.pulses_sent} | '
             f'last rise {rise} | plan {fb.segment or "-"}')
+    return f'{line} | {fb.status}' if fb.status else line
 
 
-class SteerClient:
-    """Sends one goal and follows it, on its own node and executor."""
-
-    def __init__(self, node: Node) -> None:
-        self.node = node
-        self.executor = SingleThreadedExecutor(context=node.context)
-        self.executor.add_node(node)
-        self.client = ActionClient(node, Steer, names.STEER)
-        self.pose: PoseStamped | None = None
-        node.create_subscription(PoseStamped, names.HEAD_POSE, self._on_pose, qos.TELEMETRY)
-
-    def _on_pose(self, msg: PoseStamped) -> None:
-        self.pose = msg
-
-    def spin_until(self, done: object, timeout: float) -> bool:
-        """Spin until ``done()`` or ``timeout`` seconds; return ``done()``."""
-        end = time.monotonic() + timeout
-        while not done() and time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.05)
-        return bool(done())
-
-    def run(self, args: argparse.Namespace) -> int:
-        """Send the goal and print progress; return the exit code."""
-        if not self.spin_until(self.client.server_is_ready, args.server_timeout):
+def run(commander: TridentCommander, args: argparse.Namespace) -> int:
+    """Send the goal, print progress and the result; return the exit code."""
+    try:
+        if not commander.wait_until_ready(args.server_timeout):
             print(f'steer: no action server on {names.STEER} (is gait_node running?)',
                   file=sys.stderr)
             return EXIT_UNAVAILABLE
-        origin = (0.0, 0.0)
-        if args.relative:
-            if not self.spin_until(lambda: self.pose is not None, 5.0):
-                print(f'steer: --relative needs a head pose on {names.HEAD_POSE}; none received',
-                      file=sys.stderr)
-                return EXIT_UNAVAILABLE
-            origin = (self.pose.pose.position.x, self.pose.pose.position.y)
-        goal = make_goal(args, origin)
-        print(f'steer: goal ({goal.target.x:.3f}, {goal.target.y:.3f}) m, wall frame', flush=True)
-        sent = self.client.send_goal_async(
-            goal, feedback_callback=lambda m: print(progress_line(m.feedback), flush=True))
-        handle = None
-        try:
-            if not self.spin_until(sent.done, args.server_timeout):
-                print('steer: the gait node did not answer the goal', file=sys.stderr)
-                return EXIT_UNAVAILABLE
-            handle = sent.result()
-            if not handle.accepted:
-                print('steer: goal rejected by the gait node', file=sys.stderr)
-                return EXIT_FAILED
-            result = handle.get_result_async()
-            if not self.spin_until(result.done, args.timeout):
-                print(f'steer: timed out after {args.timeout:.1f} s; canceling', file=sys.stderr)
-                self.cancel(handle)
-                return EXIT_TIMEOUT
-        except KeyboardInterrupt:
-            print('steer: interrupted; canceling the goal', file=sys.stderr)
-            if handle is not None:
-                self.cancel(handle)
-            return EXIT_INTERRUPTED
-        res = result.result().result
-        status = 'reached' if res.reached else 'NOT reached'
-        print(f'steer: {status}: {res.message} (final ({res.final_position.x:.3f}, '
-              f'{res.final_position.y:.3f}) m, error {res.error:.3f} m, {res.pulses} pulses, '
-              f'{res.elapsed:.1f} s)', flush=True)
-        return EXIT_REACHED if res.reached else EXIT_FAILED
-
-    def cancel(self, handle: object) -> None:
-        """Cancel the goal and wait (briefly) for the node to confirm and finish."""
-        future = handle.cancel_goal_async()
-        self.spin_until(future.done, 5.0)
-        result = handle.get_result_async()
-        if self.spin_until(result.done, 10.0):
-            print(f'steer: canceled: {result.result().result.message}', file=sys.stderr)
+        accepted = commander.steer_to(
+            args.goal[0], args.goal[1], tolerance=args.tolerance,
+            obstacles=[tuple(o) for o in args.obstacle], max_pulses=args.max_pulses,
+            relative=args.relative, timeout=args.server_timeout,
+            on_feedback=lambda fb: print(progress_line(fb), flush=True))
+    except CommanderError as err:
+        print(f'steer: {err}', file=sys.stderr)
+        return EXIT_UNAVAILABLE
+    if not accepted:
+        print('steer: goal rejected by the gait node', file=sys.stderr)
+        return EXIT_FAILED
+    target = commander.goal.target
+    print(f'steer: goal ({target.x:.3f}, {target.y:.3f}) m, wall frame', flush=True)
+    try:
+        result = commander.wait(args.timeout)
+        if result is None:
+            print(f'steer: timed out after {args.timeout:.1f} s; canceling', file=sys.stderr)
+            canceled = commander.cancel()
+            if canceled is not None:
+                print(f'steer: canceled: {canceled.message}', file=sys.stderr)
+            return EXIT_TIMEOUT
+    except KeyboardInterrupt:
+        print('steer: interrupted; canceling the goal', file=sys.stderr)
+        canceled = commander.cancel()
+        if canceled is not None:
+            print(f'steer: canceled: {canceled.message}', file=sys.stderr)
+        return EXIT_INTERRUPTED
+    print(f'steer: {describe_result(result)}', flush=True)
+    return EXIT_REACHED if result.reached else EXIT_FAILED
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point; ``--ros-args ...`` is passed through to rclpy."""
     argv = sys.argv if args is None else args
     options = parse_args(remove_ros_args(argv)[1:])
-    # Without rclpy's SIGINT handler the context survives Ctrl-C, so the goal can be canceled.
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node('steer_cli')
+    # The commander's context has no rclpy SIGINT handler: it survives Ctrl-C, so the goal can
+    # be canceled.
+    commander = TridentCommander('steer_cli', args=argv)
     code = EXIT_INTERRUPTED
     try:
-        code = SteerClient(node).run(options)
+        code = run(commander, options)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        commander.destroy()
     return code
 
 
