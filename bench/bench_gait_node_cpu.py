@@ -1,9 +1,13 @@
-"""Idle CPU of gait_node: InlineGroupExecutor against rclpy's MultiThreadedExecutor.
+"""CPU of gait_node under the stock rclpy executors, and what an awaited future costs each.
 
-A sim_node (MotorState at 200 Hz) and a mocap_node (head poses at 100 Hz) feed two gait nodes
-that run side by side in the same window, so both see the same machine load: the shipped one
-(inputs and timer inline, requests in worker threads) and the baseline (every callback handed
-to rclpy's MultiThreadedExecutor, as before). CPU is user+system time per wall second.
+1. Idle node: a sim_node (MotorState at 200 Hz) and a mocap_node (head poses at 100 Hz) feed
+   three gait nodes side by side in the same window, so all see the same machine load: the
+   shipped one (``SingleThreadedExecutor``; every callback returns at once, the service and the
+   action await futures), ``MultiThreadedExecutor`` and ``rclpy.experimental.EventsExecutor``.
+2. A goal in progress: a coroutine awaiting a future for 2 s, as the Steer action does for the
+   whole goal, on each executor alone (CPU of the process, and the wake-up latency).
+
+CPU is user+system time per wall second.
 
     python bench/bench_gait_node_cpu.py [--seconds 10] [--rounds 3]
 """
@@ -12,6 +16,7 @@ from __future__ import annotations
 import argparse
 import os
 import pathlib
+import signal
 import statistics
 import subprocess
 import sys
@@ -20,20 +25,48 @@ import time
 import psutil
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+EXECUTORS = ('single', 'multithreaded', 'events')
 GAIT = """
 import sys, rclpy
-from rclpy.executors import MultiThreadedExecutor
-from trident_gait.executor import InlineGroupExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from trident_gait.gait_node import GaitNode
-rclpy.init(args=['--ros-args', '-r', '__node:=' + sys.argv[1]])
+rclpy.init(args=['--ros-args', '-r', '__node:=gait_' + sys.argv[1]])
 node = GaitNode()
-ex = InlineGroupExecutor(node.io) if sys.argv[1] == 'gait_inline' else \\
-    MultiThreadedExecutor(num_threads=8)
+ex = {'single': SingleThreadedExecutor, 'multithreaded': MultiThreadedExecutor,
+      'events': EventsExecutor}[sys.argv[1]]()
 ex.add_node(node)
 try:
     ex.spin()
 except KeyboardInterrupt:
     pass
+"""
+AWAIT = """
+import sys, time
+import rclpy
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+from rclpy.task import Future
+rclpy.init()
+node = rclpy.create_node('await_bench')
+ex = {'single': SingleThreadedExecutor, 'multithreaded': MultiThreadedExecutor,
+      'events': EventsExecutor}[sys.argv[1]]()
+ex.add_node(node)
+future, woke = Future(), []
+async def goal():
+    await future
+    woke.append(time.monotonic())
+ex.create_task(goal)
+def finish():
+    timer.cancel()
+    woke.append(time.monotonic())
+    future.set_result(True)
+timer = node.create_timer(2.0, finish)
+c0, t0 = time.process_time(), time.monotonic()
+while time.monotonic() - t0 < 2.2:
+    ex.spin_once(timeout_sec=0.05)
+cpu = (time.process_time() - c0) / (time.monotonic() - t0)
+print(f'{cpu:.4f} {woke[1] - woke[0] if len(woke) == 2 else float("nan"):.6f}')
 """
 
 
@@ -57,7 +90,7 @@ def main() -> int:
     feeds = [subprocess.Popen(exe('trident_sim', 'sim_node'), **quiet),
              subprocess.Popen(exe('trident_mocap', 'mocap_node'), **quiet)]
     gaits = {name: subprocess.Popen([sys.executable, '-c', GAIT, name], **quiet)
-             for name in ('gait_inline', 'gait_multithreaded')}
+             for name in EXECUTORS}
     try:
         time.sleep(8.0)  # start-up and discovery
         ps = {name: psutil.Process(p.pid) for name, p in gaits.items()}
@@ -78,16 +111,29 @@ def main() -> int:
             return 1
     finally:
         for p in [*gaits.values(), *feeds]:
-            p.terminate()
+            p.send_signal(signal.SIGINT)
         for p in [*gaits.values(), *feeds]:
-            p.wait(10)
-    inline = statistics.median(share['gait_inline'])
-    multi = statistics.median(share['gait_multithreaded'])
-    print(f'idle gait_node CPU, median of {opts.rounds} x {opts.seconds:g} s '
+            try:
+                p.wait(10)
+            except subprocess.TimeoutExpired:  # EventsExecutor.spin can miss the shutdown
+                p.kill()
+                p.wait()
+    idle = {name: statistics.median(v) for name, v in share.items()}
+    print(f'1. idle gait_node CPU, median of {opts.rounds} x {opts.seconds:g} s '
           f'(load {os.getloadavg()[0]:.1f}, sim+mocap feeds {statistics.median(feed_share):.0%})')
-    print(f'  InlineGroupExecutor (shipped)     {inline:6.1%} of a core')
-    print(f'  MultiThreadedExecutor (baseline)  {multi:6.1%} of a core')
-    print(f'  baseline / shipped                {multi / inline:6.1f}x')
+    for name in EXECUTORS:
+        print(f'  {name:14s} {idle[name]:6.1%} of a core   ({idle[name] / idle["single"]:.2f}x '
+              'the shipped SingleThreadedExecutor)')
+    print('2. a coroutine awaiting a future for 2 s (the Steer action during a goal), median of '
+          f'{opts.rounds}')
+    for name in EXECUTORS:
+        runs = [subprocess.run([sys.executable, '-c', AWAIT, name], capture_output=True,
+                               text=True, env=env, check=True).stdout.split()
+                for _ in range(opts.rounds)]
+        cpu = statistics.median(float(r[0]) for r in runs)
+        wake = statistics.median(float(r[1]) for r in runs)
+        print(f'  {name:14s} {cpu:6.1%} of a core while waiting, woken {wake * 1e3:.2f} ms '
+              'after the future completed')
     return 0
 
 

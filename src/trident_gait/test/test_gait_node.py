@@ -145,3 +145,31 @@ def test_parameters_are_validated_and_change_the_gait(
     p = res.effective_pulse
     period = p.gamma_max / abs(p.omega_c) + p.gamma_max / p.omega_e + p.rest_time
     assert period == pytest.approx(1 / 0.5)
+
+
+@pytest.mark.parametrize('signum', [2, 15])  # SIGINT (Ctrl-C) and SIGTERM (ros2 launch, systemd)
+def test_a_signal_during_a_goal_ends_the_node_within_a_second_with_the_goal_ended(
+        processes, client, executor, spin, fake_backend, signum):
+    """The goal ends (aborted, saying why), no further pulse goes out, the exit code is 0."""
+    import time
+
+    from action_msgs.msg import GoalStatus
+
+    backend = fake_backend(speed_up=1.0)  # a pulse takes 0.77 s: the signal lands mid-goal
+    proc = start_gait(processes, client, executor, spin)
+    handle = steer(executor, spin, client, (0.0, 0.6))
+    assert spin(executor, lambda: backend.received, 10.0), processes.output(proc)
+    result = handle.get_result_async()
+    sent = len(backend.received)
+    t0 = time.monotonic()
+    proc.send_signal(signum)
+    assert spin(executor, lambda: proc.poll() is not None, 5.0)
+    took = time.monotonic() - t0
+    assert proc.returncode == 0, processes.output(proc)
+    assert took < 1.0, f'gait_node took {took:.2f} s to exit'
+    assert 'Traceback' not in processes.output(proc)
+    assert 'never retrieved' not in processes.output(proc)
+    assert spin(executor, result.done, 5.0)
+    assert result.result().status == GoalStatus.STATUS_ABORTED
+    assert result.result().result.message == 'canceled: the gait node is shutting down'
+    assert len(backend.received) == sent  # nothing was sent on the way out

@@ -66,6 +66,7 @@ MODEL_SOURCES = ('head_pose', 'jump_metrics')
 RESEED = {'omega_e', 'rest_time', 'pulse_rate', 'custom_gamma_max', 'custom_omega_c',
           'displacement_table', 'model_prior_weight', 'model_memory', 'model_prior_sigma'}
 SHUTDOWN_WAIT = 0.5  # [s] for running goals to report their end before the node goes
+RESULT_FLUSH_SPINS = 5
 
 
 def _float(lo: float, hi: float, text: str) -> ParameterDescriptor:
@@ -476,6 +477,10 @@ class GaitNode(Node):
         deadline = time.monotonic() + SHUTDOWN_WAIT
         while self._goals and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
+        # The action server answers pending result requests from tasks that run after the
+        # execute coroutine has returned: a few more turns deliver them.
+        for _ in range(RESULT_FLUSH_SPINS):
+            executor.spin_once(timeout_sec=0.01)
 
 
 def _seconds(stamp: object) -> float:

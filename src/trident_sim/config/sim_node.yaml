@@ -19,5 +19,7 @@ trident_sim:
     marker_noise: 0.0              # [m] std per axis
     marker_latency: 0.0            # [s] capture to publication
     marker_drop_rate: 0.0          # [-] probability of a lost frame
+    marker_dropout_period: 0.0     # [s] the head cluster is lost every period (0 = never) ...
+    marker_dropout_duration: 0.0   # [s] ... for this long
     marker_occlusion_rate: 0.0     # [-] probability per marker and frame
     random_seed: 0                 # marker noise / drop / occlusion seed

@@ -153,3 +153,15 @@ def test_marker_source_applies_frame_origin_latency_drops_and_occlusion():
     assert numbers == sorted(numbers) and numbers[-1] <= 999
     with pytest.raises(ValueError, match='drop_rate'):
         MarkerConfig(drop_rate=1.5)
+
+
+def test_periodic_dropouts_lose_the_whole_cluster_for_their_duration():
+    """0.5 s lost every 3 s at 100 Hz: frames at t in [0, 0.5) and [3, 3.5) are missing."""
+    src = MarkerSource(MarkerConfig(dropout_period=3.0, dropout_duration=0.5))
+    for k in range(600):
+        src.capture(k * 0.01, (0.0, 0.0), -math.pi / 2)
+    kept = [f.t for f in src.due(10.0)]
+    assert src.dropped == 100 and len(kept) == 500
+    assert min(kept) == pytest.approx(0.5) and not any(3.0 <= t < 3.5 - 1e-9 for t in kept)
+    with pytest.raises(ValueError, match='dropout_duration'):
+        MarkerConfig(dropout_duration=-1.0)

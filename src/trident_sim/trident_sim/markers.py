@@ -40,9 +40,13 @@ class MarkerConfig:
     alpha: float = WALL_TILT  # [rad] wall tilt from vertical
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [m] wall origin in world
     seed: int = 0
+    # Vicon loses the whole head cluster for dropout_duration [s] every dropout_period [s]
+    # (0 = never), as it does for a few hundred ms during a jump in the lab.
+    dropout_period: float = 0.0
+    dropout_duration: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ('noise', 'latency'):
+        for name in ('noise', 'latency', 'dropout_period', 'dropout_duration'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f'marker {name} = {value!r}: must be finite and >= 0')
@@ -81,6 +85,9 @@ class MarkerSource:
         number = self.frame_number
         self.frame_number += 1
         if cfg.drop_rate and self.rng.random() < cfg.drop_rate:
+            self.dropped += 1
+            return
+        if cfg.dropout_period and (t % cfg.dropout_period) < cfg.dropout_duration:
             self.dropped += 1
             return
         c, s = math.cos(theta1), math.sin(theta1)

@@ -132,6 +132,11 @@ class SimNode(Node):
             ('marker_noise', 0.0, _range('marker position noise, std per axis [m]', 0.0, 0.1)),
             ('marker_latency', 0.0, _range('capture-to-publication latency [s]', 0.0, 1.0)),
             ('marker_drop_rate', 0.0, _range('probability of a dropped frame [-]', 0.0, 1.0)),
+            ('marker_dropout_period', 0.0, _range(
+                'the head cluster is lost every this many simulated seconds (0 = never) [s]',
+                0.0, 3600.0)),
+            ('marker_dropout_duration', 0.0, _range(
+                'for this long each dropout period [s]', 0.0, 3600.0)),
             ('marker_occlusion_rate', 0.0, _range(
                 'probability a marker is occluded in a frame [-]', 0.0, 1.0)),
             ('random_seed', 0, ParameterDescriptor(description='seed of the marker noise',
@@ -151,7 +156,9 @@ class SimNode(Node):
             return changes.get(name, g(name).value)
         return MarkerConfig(v('marker_noise'), v('marker_latency'), v('marker_drop_rate'),
                             v('marker_occlusion_rate'), g('wall_tilt').value,
-                            tuple(g('wall_origin').value), g('random_seed').value)
+                            tuple(g('wall_origin').value), g('random_seed').value,
+                            dropout_period=v('marker_dropout_period'),
+                            dropout_duration=v('marker_dropout_duration'))
 
     def _validate_parameters(self, params: list[Parameter]) -> SetParametersResult:
         changes = {p.name: p.value for p in params}
