@@ -90,8 +90,12 @@ def test_stop_ends_an_open_ended_gait_after_the_current_pulse(
     assert stop.accepted and 'after the current pulse' in stop.message
     sent = len(backend.received)
     assert wait_idle(executor, spin, client, backend, 5.0)
-    spin(executor, lambda: False, 0.5)
+    # idle (the job has ended): nothing more is sent; the pulse in flight at STOP may finish
     assert len(backend.received) <= sent + 1
+    # the state names the last pulse sent, with the stamp it went out with
+    last = client.states[-1].last_pulse
+    assert last.id == backend.received[-1].id
+    assert last.header.stamp.sec > 0 and client.pulses[-1].header.stamp == last.header.stamp
 
 
 def test_steer_is_refused_without_a_head_pose(processes, client, executor, spin, fake_backend):
@@ -101,8 +105,9 @@ def test_steer_is_refused_without_a_head_pose(processes, client, executor, spin,
     start_gait(processes, client, executor, spin, '--ros-args', '-p', 'mocap_grace:=1.5')
     res = result_of(executor, spin, steer(executor, spin, client, (0.0, 0.3)), 20.0)
     assert res.status == GoalStatus.STATUS_ABORTED
-    assert res.result.message == ('mocap stale: on /trident/head_pose no head pose, longer than '
-                                  'the grace period mocap_grace = 1.5 s')
+    assert res.result.message.startswith('mocap stale: no new head pose on /trident/head_pose '
+                                         'for 1.')
+    assert res.result.message.endswith('longer than the grace period mocap_grace = 1.5 s')
     # never seen: the result says so instead of claiming the head is at the origin
     assert math.isnan(res.result.final_position.y) and math.isnan(res.result.error)
     assert backend.received == []

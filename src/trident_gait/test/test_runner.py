@@ -80,7 +80,7 @@ class World:
         if self.shuffle:
             self.rng.shuffle(due)
         for t, x, y in due:
-            self.r.add_pose(t, x, y)
+            self.r.add_pose(t, x, y, now)
 
     def run(self, job, until: float, backend=lambda now: None) -> None:
         r = self.r
@@ -169,8 +169,23 @@ def test_mocap_stale_beyond_the_grace_period_aborts_and_names_it():
     job = steer_job(r, goal=(0.0, 0.3 + 0.28))
     world.run(job, until=20.0)
     assert job.outcome is Outcome.FAILED
-    assert 'mocap stale' in job.message and 'mocap_grace = 3.0 s' in job.message
+    assert job.message.startswith('mocap stale: no new head pose on /trident/head_pose for 3.')
+    assert 'mocap_grace = 3.0 s' in job.message
     assert len(world.sent) == 1  # no pulse went out blind
+
+
+def test_late_poses_that_keep_coming_are_waited_for_past_the_grace_period():
+    """Poses 4 s late (a sim 5x faster than a loaded mocap node): slow, but never aborted."""
+    r = runner()
+    world = World(r, [(0.0, 0.07)] * 3, lag=4.0)
+    for k in range(1, 101):  # the late stream has been flowing for a while
+        world.now = T0 + 0.05 * k
+        world.advance(world.now)
+    job = steer_job(r, goal=(0.0, 0.3 + 0.21))
+    world.run(job, until=60.0)
+    assert job.outcome is Outcome.REACHED, job.message
+    assert [j.displacement.dy for j in job.jumps] == [pytest.approx(0.07)] * len(job.jumps)
+    assert any(w == 'waiting for mocap: last pose 4.0 s old' for w in world.reasons)
 
 
 def test_a_silent_backend_pauses_then_aborts_after_its_grace_period():

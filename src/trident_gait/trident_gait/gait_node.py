@@ -241,7 +241,8 @@ class GaitNode(Node):
                 f'{names.FRAME_WALL!r}', throttle_duration_sec=5.0)
             return
         stamp = _seconds(msg.header.stamp)
-        if not self.runner.add_pose(stamp, msg.pose.position.x, msg.pose.position.y):
+        if not self.runner.add_pose(stamp, msg.pose.position.x, msg.pose.position.y,
+                                    self._now()):
             self.get_logger().warning('non-finite head pose ignored', throttle_duration_sec=5.0)
             return
         if self._pose is None or stamp >= _seconds(self._pose.header.stamp):

@@ -270,6 +270,7 @@ class Runner:
         self.last_flight: Flight | None = None  # the pulse in flight or the last one sent
         self.last_jump: Jump | None = None
         self.last_end = -math.inf  # stamp of the last DONE
+        self.pose_progress = -math.inf  # when (backend clock) the newest-stamped pose came in
         self.next_id = first_id
         self.jumps_total = 0
         self._silent_since: float | None = None
@@ -299,10 +300,19 @@ class Runner:
         """Return True while a pulse is in flight."""
         return self.in_flight is not None
 
-    def add_pose(self, t: float, x: float, y: float) -> bool:
-        """Record a head position [m] stamped ``t`` [s]; False for a non-finite one."""
+    def add_pose(self, t: float, x: float, y: float, now: float | None = None) -> bool:
+        """Record a head position [m] stamped ``t`` [s], arriving at ``now``; False if non-finite.
+
+        A pose newer than any before marks the mocap pipeline as alive at ``now`` (backend clock),
+        however late its data is.
+        """
         with self.lock:
-            return self.poses.add(t, x, y)
+            newest = self.poses.newest
+            if not self.poses.add(t, x, y):
+                return False
+            if newest is None or t > newest.t:
+                self.pose_progress = t if now is None else now
+            return True
 
     def on_pulse_end(self, pulse_id: int, end: PulseEnd, reason: str, stamp: float) -> bool:
         """Handle a terminal PulseStatus stamped ``stamp``; False if not the pulse in flight.
@@ -402,10 +412,14 @@ class Runner:
         if math.isfinite(age) and abs(age) > CLOCK_MISMATCH:
             job.waiting += (" (its stamps are in another clock than this node's: with a sim "
                             'publishing /clock, run every node with use_sim_time)')
-        if now - job.wait_since > t.mocap_grace:
-            job.finish(Outcome.FAILED, f'mocap stale: on {names.HEAD_POSE} ' + (
-                f'the last head pose is {age:.1f} s old' if math.isfinite(age) else 'no head pose')
-                + f', longer than the grace period mocap_grace = {t.mocap_grace:.1f} s')
+        # Late data is waited for as long as it keeps coming (a loaded mocap node, a sim faster
+        # than real time); only a stream that has stopped (Vicon lost the head) ends the goal.
+        silent = now - max(job.wait_since, self.pose_progress)
+        if silent > t.mocap_grace:
+            job.finish(Outcome.FAILED, f'mocap stale: no new head pose on {names.HEAD_POSE} for '
+                       f'{silent:.1f} s' + (f' (the last is {age:.1f} s old)'
+                                             if math.isfinite(age) else '')
+                       + f', longer than the grace period mocap_grace = {t.mocap_grace:.1f} s')
         return None
 
     def _backend_silent(self, problem: str | None, steady: float) -> bool:
@@ -436,7 +450,8 @@ class Runner:
         newest = self.poses.newest
         for flight in list(self.unmeasured):
             assert flight.ended is not None
-            expired = now - flight.ended > t.mocap_grace
+            # as for a waiting goal: late poses are waited for, a stopped stream is not
+            expired = now - max(flight.ended, self.pose_progress) > t.mocap_grace
             end = self.poses.at_or_after(flight.ended + t.settle)
             if end is not None and end.t > flight.ceiling:
                 end = None  # the next pulse had started: not the head at rest
