@@ -3,7 +3,7 @@
 <package format="3">
   <name>trident_common</name>
   <version>0.1.0</version>
-  <description>Shared names, QoS and pulse limits of the Trident stack (pure Python core).</description>
+  <description>Shared names, QoS, pulse limits and the robot-file loader of the Trident stack.</description>
   <maintainer email="trident@example.com">Trident maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,6 +11,10 @@
   <depend>trident_msgs</depend>
   <depend>builtin_interfaces</depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <!-- the robot file (config/robot.yaml, wall.yaml) that trident_common.robot reads -->
+  <exec_depend>trident_description</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

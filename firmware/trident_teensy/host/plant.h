@@ -1,5 +1,5 @@
-// A simple plant for the host program: each joint is a DC gearmotor (MODEL.md's linear model,
-// joint side) driving an inertia, read through a 909.72-count quadrature encoder. Enough to make
+// A simple plant for the host program: each joint is a DC gearmotor (docs/model.md's linear
+// model, joint side) driving an inertia, read through the quadrature encoder. Enough to make
 // telemetry plausible; the wall-climbing dynamics live in trident_sim.
 #pragma once
 
@@ -12,11 +12,12 @@ namespace trident {
 namespace host {
 
 struct PlantParams {
-  // Each joint swings one link (m = 0.054 kg, L = 0.182 m, k_isf = 2 for the gearbox's
-  // reflected inertia, MODEL.md) about its end, k_isf*m*L^2/3, against the microspines' wall
-  // drag C_y = 0.45 N at mid-link. Mechanical time constant ~0.4 s.
-  double inertia = 2.0 * 0.054 * 0.182 * 0.182 / 3.0;  // [kg*m^2]
-  double drag = 0.45 * 0.182 / 2.0;  // [N*m], Coulomb, regularised over drag_eps
+  // Each joint swings one link (mass m, length L, k_isf for the gearbox's reflected inertia,
+  // from the robot file) about its end, k_isf*m*L^2/3, against the microspines' wall drag C_y
+  // at mid-link. Mechanical time constant ~0.4 s.
+  double inertia = static_cast<double>(robot::kInertiaScale) * robot::kLinkMass *
+                   robot::kLinkLength * robot::kLinkLength / 3.0;  // [kg*m^2]
+  double drag = static_cast<double>(robot::kDragVertical) * robot::kLinkLength / 2.0;  // [N*m]
   double drag_eps = 0.05;       // [rad/s]
   double viscous = 1e-4;        // [N*m*s/rad], gearbox friction
   double v_battery = 11.1;      // [V], 3S LiPo at rest

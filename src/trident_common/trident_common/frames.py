@@ -10,7 +10,10 @@ import math
 
 import numpy as np
 
-WALL_TILT = math.radians(20.0)  # [rad], alpha, MODEL.md
+from trident_common.robot import default_robot
+
+WALL_TILT = default_robot().wall.tilt  # [rad], alpha (wall.yaml)
+WALL_ORIGIN = default_robot().wall.origin  # [m], wall-frame origin in the mocap world (wall.yaml)
 
 
 def wall_rotation(alpha: float = WALL_TILT) -> np.ndarray:

@@ -5,10 +5,11 @@ from dataclasses import dataclass
 import enum
 import math
 
-JOINT_LIMIT = math.pi / 2  # [rad], +-90 deg hardware range per joint (MODEL.md)
-NO_LOAD_SPEED_6V = 410.0 * 2.0 * math.pi / 60.0  # [rad/s], Pololu 75:1 HP at 6 V (part 2361)
-SUPPLY_VOLTAGE = 11.0  # [V], 3S LiPo
-MOTOR_SPEC_VOLTAGE = 6.0  # [V]
+from trident_common.robot import default_robot
+
+_ROBOT = default_robot()
+JOINT_LIMIT = _ROBOT.joint_limit  # [rad], +- hardware range per joint
+MAX_JOINT_SPEED = _ROBOT.max_joint_speed  # [rad/s], installed motor's no-load speed at supply
 MAX_REST_TIME = 60.0  # [s], a longer rest is almost certainly a unit mistake
 QUEUE_DEPTH = 16  # pulses a backend queues before it rejects more
 DISABLED_REASON = 'motors disabled: call /trident/enable'
@@ -24,7 +25,7 @@ class PulseLimits:
     """Limits a pulse is validated against."""
 
     gamma_max: float = JOINT_LIMIT  # [rad]
-    omega_max: float = NO_LOAD_SPEED_6V * SUPPLY_VOLTAGE / MOTOR_SPEC_VOLTAGE  # [rad/s]
+    omega_max: float = MAX_JOINT_SPEED  # [rad/s]
     rest_max: float = MAX_REST_TIME  # [s]
 
 

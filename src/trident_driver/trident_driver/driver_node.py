@@ -35,11 +35,13 @@ from std_srvs.srv import SetBool, Trigger
 from trident_common import names, qos
 from trident_common.convert import pulse_from_msg
 from trident_common.pulse import DISABLED_REASON, ESTOP_REASON, StatusEvent
+from trident_common.robot import default_robot
 from trident_common.shutdown import init_keeping_context
 from trident_driver import cdr
 from trident_driver.firmware import MAX_KD, MAX_KP
 from trident_driver.framing import Packet
 from trident_driver.messages import (
+    DEFAULT_WATCHDOG_MS,
     Ack,
     Config,
     Disable,
@@ -61,7 +63,6 @@ from trident_driver.session import HostSession, LinkState
 from trident_driver.telemetry import to_sample
 from trident_driver.transport import PortEvent, PortEventKind, SerialTransport, TransportError
 from trident_msgs.msg import GaitPulse, MotorState, PulseStatus
-from trident_sim.params import MOTOR_PRESETS
 
 DEFAULT_PORT = '/dev/serial/by-id/*Teensy*'
 TICK_PERIOD = 0.02  # [s] housekeeping: heartbeats, timeouts, pulse dispatch
@@ -128,7 +129,8 @@ class DriverNode(Node):
     # Parameters
 
     def _declare_parameters(self) -> None:
-        k_t = MOTOR_PRESETS['75:1'].k_t
+        robot = default_robot()
+        watchdog_ms = round(robot.watchdog_timeout * 1e3)
         self.declare_parameters('', [
             ('port', DEFAULT_PORT, _descriptor(
                 'serial device path or glob (first sorted match), e.g. /dev/ttyACM0',
@@ -139,17 +141,20 @@ class DriverNode(Node):
             ('telemetry_rate', 200.0, _descriptor(
                 'firmware TELEMETRY rate [Hz]; one JointState per frame', 1.0,
                 MAX_TELEMETRY_RATE)),
-            ('kp', 1.0, _descriptor('PD proportional gain, both joints [N*m/rad]', 0.0, MAX_KP)),
-            ('kd', 0.1, _descriptor('PD derivative gain, both joints [N*m*s/rad]', 0.0, MAX_KD)),
+            ('kp', robot.kp, _descriptor('PD proportional gain, both joints [N*m/rad]', 0.0,
+                                         MAX_KP)),
+            ('kd', robot.kd, _descriptor('PD derivative gain, both joints [N*m*s/rad]', 0.0,
+                                         MAX_KD)),
             ('link_timeout', 0.5, _descriptor(
                 'link lost after this long without a valid frame [s]', 0.05, 5.0,
                 read_only=True)),
             ('heartbeat_period', 0.1, _descriptor(
-                'host HEARTBEAT period [s]; the firmware watchdog is 250 ms', 0.02, 0.2,
+                f'host HEARTBEAT period [s]; the firmware watchdog is {watchdog_ms} ms', 0.02,
+                0.2,
                 read_only=True)),
-            ('torque_constant', k_t, _descriptor(
+            ('torque_constant', robot.torque_constant, _descriptor(
                 'joint-side torque constant k_T [N*m/A] for effort = k_T*current '
-                '(trident_sim 75:1 preset: 0.127 N*m / 1.6 A stall)', 1e-4, 10.0,
+                f'(robot file, {robot.motor} motor: stall torque / stall current)', 1e-4, 10.0,
                 read_only=True)),
             ('reader_priority', 0, _descriptor(
                 'SCHED_FIFO priority of the serial reader thread, 0 = normal scheduling '
@@ -187,7 +192,7 @@ class DriverNode(Node):
             self.get_logger().warning(f'telemetry_rate {rate} Hz above the firmware maximum '
                                       f'{fw.max_telemetry_hz} Hz: using the maximum')
             rate = fw.max_telemetry_hz
-        return Config(rate, 250)  # 250 ms watchdog: protocol.md default, kept explicit
+        return Config(rate, DEFAULT_WATCHDOG_MS)  # the robot file's, kept explicit
 
     # Serial side
 

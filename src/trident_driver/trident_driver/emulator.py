@@ -272,7 +272,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='teensy_emulator', description=__doc__.split('\n')[0])
     p.add_argument('--link', default='', help='create a symlink at this path to the pty')
     p.add_argument('--attach', default='', help='attach to this existing tty instead')
-    p.add_argument('--motor', default='75:1', help='trident_sim motor preset')
+    p.add_argument('--motor', default=None,
+                   help='motor preset of the robot file (default: the installed motor)')
     p.add_argument('--protocol-version', type=int, default=PROTOCOL_VERSION,
                    help='protocol version to report (to test a mismatch)')
     p.add_argument('--firmware-build', type=int, default=1)

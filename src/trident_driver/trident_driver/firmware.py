@@ -10,8 +10,10 @@ from dataclasses import dataclass, replace
 import math
 
 from trident_common.pulse import JOINT_LIMIT, MAX_REST_TIME, Pulse, PulseLimits
+from trident_common.robot import default_robot
 from trident_driver.framing import Packet
 from trident_driver.messages import (
+    DEFAULT_WATCHDOG_MS,
     PROTOCOL_VERSION,
     AbortReason,
     Ack,
@@ -42,9 +44,8 @@ from trident_sim.params import RobotParams
 from trident_sim.plant import HybridPlant, PlantState, SimulationError
 
 TICK = 1e-3  # [s], the Teensy's 1 kHz control loop
-COUNTS_PER_REV = 12.0 * 75.81  # 12 CPR encoder x 75.81:1 gearbox (Pololu 2361) = 909.72
+COUNTS_PER_REV = default_robot().counts_per_joint_rev  # encoder CPR x gear ratio (robot file)
 DEFAULT_TELEMETRY_HZ = 200  # [Hz], protocol.md
-DEFAULT_WATCHDOG_MS = 250  # [ms], protocol.md
 HEARTBEAT_TICKS = 100  # FW_HEARTBEAT every 100 ms
 BATTERY_RESISTANCE = 0.05  # [ohm], 3S LiPo internal resistance, makes the bus voltage sag
 MAX_KP, MAX_KD = 20.0, 2.0  # gain ranges the firmware accepts, protocol.md

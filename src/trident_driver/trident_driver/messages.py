@@ -10,7 +10,11 @@ import enum
 import struct
 from typing import ClassVar
 
+from trident_common.robot import default_robot
 from trident_driver.framing import MAX_PAYLOAD, Packet, encode_frame
+
+_ROBOT = default_robot()
+DEFAULT_WATCHDOG_MS = round(_ROBOT.watchdog_timeout * 1e3)  # [ms], the robot file's
 
 PROTOCOL_VERSION = 1  # bump on any change of a layout or of a meaning in docs/protocol.md
 
@@ -184,8 +188,8 @@ class Gains(Message):
 
     TYPE = MsgType.GAINS
     LAYOUT = '<ff'
-    kp: float = 1.0  # [N*m/rad]
-    kd: float = 0.1  # [N*m*s/rad]
+    kp: float = _ROBOT.kp  # [N*m/rad]
+    kd: float = _ROBOT.kd  # [N*m*s/rad]
 
 
 @dataclass(frozen=True)
@@ -195,7 +199,7 @@ class Config(Message):
     TYPE = MsgType.CONFIG
     LAYOUT = '<HH'
     telemetry_rate_hz: int = 200  # [Hz], 0..1000
-    watchdog_ms: int = 250  # [ms], 50..2000
+    watchdog_ms: int = DEFAULT_WATCHDOG_MS  # [ms], 50..2000
 
 
 # Firmware -> host
@@ -231,9 +235,9 @@ class Version(Message):
     LAYOUT = '<HIfffH'
     protocol_version: int = PROTOCOL_VERSION
     firmware_build: int = 0
-    counts_per_rev: float = 909.72  # encoder counts per joint revolution
-    joint_limit_lo: float = -1.5707963267948966  # [rad]
-    joint_limit_hi: float = 1.5707963267948966  # [rad]
+    counts_per_rev: float = _ROBOT.counts_per_joint_rev  # encoder counts per joint revolution
+    joint_limit_lo: float = -_ROBOT.joint_limit  # [rad]
+    joint_limit_hi: float = _ROBOT.joint_limit  # [rad]
     max_telemetry_hz: int = 1000  # [Hz]
 
 

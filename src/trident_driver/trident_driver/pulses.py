@@ -36,7 +36,7 @@ _NACK_TEXT = {
 _ABORT_TEXT = {
     AbortReason.ESTOP: 'estop',
     AbortReason.DISABLED: 'motors disabled',
-    AbortReason.WATCHDOG: 'firmware heartbeat watchdog tripped (no host frame for 250 ms)',
+    AbortReason.WATCHDOG: 'firmware heartbeat watchdog tripped (no host frame within its timeout)',
     AbortReason.HELLO: 'firmware session restarted',
 }
 

@@ -1,4 +1,6 @@
 # Defaults of trident_mocap/mocap_node (SI units; the same values are declared in the node).
+# wall_tilt, wall_origin, total_mass and k_t default to trident_description's robot.yaml and
+# wall.yaml (the installed motor's k_T); set them here only to override.
 mocap_node:
   ros__parameters:
     input_type: markers          # markers (MarkerSet) | pose (PoseStamped) | transform (TransformStamped)
@@ -8,15 +10,11 @@ mocap_node:
     metrics_rate: 10.0           # [Hz] jump detection timer
     expected_rate: 100.0         # [Hz] Vicon frame rate
     units: m                     # m or mm
-    wall_tilt: 0.3490658503988659  # [rad] 20 deg from vertical
-    wall_origin: [0.0, 0.0, 0.0] # [m] wall origin in the mocap world frame
     head_markers: [head1, head2, head3, head4]
     heading_markers: [head1, head2]  # front, back
     head_offset: [0.0, 0.0, 0.0] # [m] along, across, out of wall
     max_gap: 10                  # [frames] longest gap interpolated (0.1 s)
     min_markers: 3               # head markers needed to fit the head when some are occluded
-    total_mass: 0.162            # [kg] 3 x 0.054 kg
-    k_t: 0.079375                # [N*m/A] joint side, 0.127 N*m / 1.6 A (Pololu 75:1 HP)
     gear_ratio: 1.0              # 1: k_t already joint-side
     power_source: auto           # auto | current | torque
     hold_frames: 3

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from trident_common.frames import WALL_TILT, wall_to_world, world_to_wall
+from trident_common.frames import WALL_ORIGIN, WALL_TILT, wall_to_world, world_to_wall
 from trident_common.names import HEAD_MARKERS
 
 UNIT_SCALE = {'m': 1.0, 'mm': 1e-3}  # input unit -> metres
@@ -40,7 +40,7 @@ class MarkerConfig:
 
     units: str = 'm'  # unit of the input positions: 'm' or 'mm'
     alpha: float = WALL_TILT  # [rad] wall tilt from vertical
-    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [m] wall origin in world
+    origin: tuple[float, float, float] = WALL_ORIGIN  # [m] wall origin in world
     head_markers: tuple[str, ...] = HEAD_MARKERS  # head point = centroid of these (+ offset)
     # [m] head point relative to the centroid (or rigid-body origin), in the head's body frame:
     # along the heading axis, across it (wall plane) and out of the wall.

@@ -30,13 +30,13 @@ import math
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+from trident_common.robot import default_robot
 from trident_mocap.markers import HeadTrack
 
-G = 9.81  # [m/s^2], MODEL.md
-TOTAL_MASS = 3 * 0.054  # [kg], three links of 0.054 kg (MODEL.md)
-# Joint-side torque constant of the Pololu 75:1 HP 6 V gearmotor (part 2361): stall torque
-# 0.127 N*m at the 1.6 A stall current (Pololu datasheet).
-K_T_JOINT = 0.127 / 1.6  # [N*m/A]
+_ROBOT = default_robot()
+G = _ROBOT.gravity  # [m/s^2]
+TOTAL_MASS = _ROBOT.total_mass  # [kg], three links
+K_T_JOINT = _ROBOT.torque_constant  # [N*m/A], joint side, installed motor
 MAX_TELEMETRY_GAP = 3.0  # [steps] longer telemetry gaps inside a jump leave its work unknown
 ONSET_TORQUE_FRACTION = 0.25  # [-] of the peak torque before lift-off, see _onset
 

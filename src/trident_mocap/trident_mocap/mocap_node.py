@@ -22,7 +22,7 @@ from sensor_msgs.msg import JointState
 
 from trident_common import names, qos
 from trident_common.convert import stamp_from_seconds
-from trident_common.frames import WALL_TILT
+from trident_common.frames import WALL_ORIGIN, WALL_TILT
 from trident_mocap.live import LiveAnalyzer
 from trident_mocap.markers import (
     LayoutLearner,
@@ -76,7 +76,7 @@ PARAMETERS: dict[str, tuple[Any, str, dict[str, Any]]] = {
                       'pose inputs)', _range(1.0, 10000.0)),
     'units': ('m', 'length unit of the input positions: m or mm', {}),
     'wall_tilt': (WALL_TILT, '[rad] wall tilt from vertical', _range(0.0, 1.5)),
-    'wall_origin': ([0.0, 0.0, 0.0], '[m] wall origin in the mocap world frame (x, y, z)', {}),
+    'wall_origin': (list(WALL_ORIGIN), '[m] wall origin in the mocap world frame (x, y, z)', {}),
     'head_markers': (list(_MARKER_DEFAULTS.head_markers), 'labels whose centroid is the head',
                      {}),
     'heading_markers': (list(_MARKER_DEFAULTS.heading_markers), 'labels (front, back) whose '

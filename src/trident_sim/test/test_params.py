@@ -4,27 +4,29 @@ from dataclasses import fields
 import math
 
 import pytest
-import yaml
 
-from trident_sim.params import (
-    MOTOR_PRESETS,
-    ParamError,
-    RobotParams,
-    default_config_path,
-    load_params,
-)
+from trident_common.robot import default_robot
+from trident_sim.params import MOTOR_PRESETS, ParamError, RobotParams, load_params
 
 
-def test_packaged_yaml_equals_dataclass_defaults():
-    assert load_params() == RobotParams()
+def test_defaults_are_the_robot_file():
+    r = default_robot()
+    p = RobotParams()
+    assert load_params() == p == RobotParams.from_robot(r)
+    assert (p.L, p.m, p.k_isf, p.c_x, p.c_y) == (r.link.length, r.link.mass,
+                                                 r.link.inertia_scale, r.drag.lateral,
+                                                 r.drag.vertical)
+    assert (p.alpha, p.g, p.kp, p.kd, p.k_t) == (r.wall.tilt, r.gravity, r.kp, r.kd,
+                                                 r.torque_constant)
 
 
-def test_yaml_motor_presets_match_python_presets():
-    data = yaml.safe_load(default_config_path().read_text())
-    assert set(data['motors']) == set(MOTOR_PRESETS) == {'50:1', '75:1', '100:1'}
+def test_motor_presets_are_the_robot_files():
+    r = default_robot()
+    assert set(MOTOR_PRESETS) == set(r.motor_names) == {'50:1', '75:1', '100:1'}
     for name, preset in MOTOR_PRESETS.items():
-        for key in ('omega_nl', 'tau_stall', 'k_t'):
-            assert data['motors'][name][key] == pytest.approx(getattr(preset, key), rel=1e-12)
+        assert preset.omega_nl == r.preset(name).no_load_speed
+        assert preset.k_t == pytest.approx(r.preset(name).stall_torque / 1.6)
+        assert preset.source
 
 
 def test_motor_preset_changes_speed_and_stall_torque():
@@ -33,12 +35,7 @@ def test_motor_preset_changes_speed_and_stall_torque():
     assert slow.omega_nl < RobotParams().omega_nl < fast.omega_nl
     assert slow.tau_stall > RobotParams().tau_stall > fast.tau_stall
     assert slow.omega_nl == pytest.approx(320 * 2 * math.pi / 60)
-
-
-def test_every_value_in_yaml_has_a_source_comment():
-    for line in default_config_path().read_text().splitlines():
-        if ':' in line and not line.strip().startswith('#') and line.strip()[-1] != ':':
-            assert '#' in line, f'no source comment on: {line}'
+    assert RobotParams().with_motor('100:1') == slow
 
 
 def test_derived_quantities():
@@ -67,18 +64,17 @@ def test_unknown_key_and_motor_and_missing_file_are_named(tmp_path):
         load_params(length=0.2)
     with pytest.raises(ParamError, match="motor '30:1' unknown"):
         load_params(motor='30:1')
-    with pytest.raises(ParamError, match='cannot read parameter file'):
+    with pytest.raises(ParamError, match='cannot read robot file'):
         load_params(str(tmp_path / 'absent.yaml'))
     bad = tmp_path / 'bad.yaml'
-    bad.write_text('robot: [1, 2]\n')
-    with pytest.raises(ParamError, match='no "robot:" mapping'):
+    bad.write_text('robot:\n  L: 0.15\n')
+    with pytest.raises(ParamError, match="unknown field 'robot.L'"):
         load_params(str(bad))
 
 
-def test_user_yaml_file_overrides_defaults(tmp_path):
+def test_a_robot_file_overlay_changes_only_what_it_names(tmp_path):
     f = tmp_path / 'p.yaml'
-    f.write_text('robot:\n  L: 0.15\n  kd: 0.05\n')
+    f.write_text('link:\n  length: 0.15\ncontrol:\n  kd: {value: 0.05, source: tuned}\n')
     p = load_params(str(f))
     assert (p.L, p.kd, p.m) == (0.15, 0.05, RobotParams().m)
     assert {f.name for f in fields(p)} >= {'L', 'm', 'alpha', 'k_t', 'joint_limit'}
-

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 import os
+import pathlib
 import time
 
 import numpy as np
@@ -253,15 +254,22 @@ def test_simulation_error_is_reported_and_the_node_keeps_running(
 def test_config_yaml_defaults_equal_the_declared_parameter_defaults(rclpy_context):
     import yaml
 
-    from trident_sim.params import default_config_path
+    from trident_common.robot import default_robot
     from trident_sim.sim_node import SimNode
 
-    data = yaml.safe_load((default_config_path().parent / 'sim_node.yaml').read_text())
-    values = data['trident_sim']['ros__parameters']
+    config = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'sim_node.yaml'
+    values = yaml.safe_load(config.read_text())['trident_sim']['ros__parameters']
+    robot = default_robot()
+    from_robot_file = {'motor': robot.motor, 'kp': robot.kp, 'kd': robot.kd,
+                       'wall_tilt': robot.wall.tilt, 'wall_origin': list(robot.wall.origin)}
     node = SimNode(context=rclpy_context)
     try:
         declared = set(node._parameters) - {'use_sim_time', 'start_type_description_service'}
-        assert declared == set(values)
+        assert declared == set(values) | set(from_robot_file)
+        assert not set(values) & set(from_robot_file), 'robot constants repeated in the YAML'
+        for name, value in from_robot_file.items():
+            got = node.get_parameter(name).value
+            assert (list(got) if isinstance(value, list) else got) == pytest.approx(value), name
         for name, value in values.items():
             got = node.get_parameter(name).value
             assert (list(got) if isinstance(value, list) else got) == pytest.approx(value), name

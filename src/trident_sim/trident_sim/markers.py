@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from trident_common.frames import WALL_TILT, wall_rotation
+from trident_common.frames import WALL_ORIGIN, WALL_TILT, wall_rotation
 
 ALONG = 0.02  # [m] marker offset along link 1 (contracts.md)
 ACROSS = 0.02  # [m] marker offset across link 1 in the wall plane (contracts.md)
@@ -38,7 +38,7 @@ class MarkerConfig:
     drop_rate: float = 0.0  # [-] probability that a whole frame is lost
     occlusion_rate: float = 0.0  # [-] probability, per marker and frame, of being unseen
     alpha: float = WALL_TILT  # [rad] wall tilt from vertical
-    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [m] wall origin in world
+    origin: tuple[float, float, float] = WALL_ORIGIN  # [m] wall origin in world
     seed: int = 0
 
     def __post_init__(self) -> None:

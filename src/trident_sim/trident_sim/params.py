@@ -1,18 +1,10 @@
-"""Robot parameters of Trident Climber (SI units), motor presets and the YAML loader."""
+"""Model parameters of Trident Climber (SI units) from the robot file, and motor presets."""
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
 import math
-import pathlib
-from typing import Any
 
-import yaml
-
-from trident_common.frames import WALL_TILT
-from trident_common.pulse import JOINT_LIMIT, MOTOR_SPEC_VOLTAGE, NO_LOAD_SPEED_6V, SUPPLY_VOLTAGE
-
-CONFIG_NAME = 'robot.yaml'
-_RPM = 2.0 * math.pi / 60.0  # [rad/s per RPM]
+from trident_common.robot import Robot, RobotFileError, default_robot, load_robot
 
 
 class ParamError(ValueError):
@@ -21,7 +13,7 @@ class ParamError(ValueError):
 
 @dataclass(frozen=True)
 class MotorPreset:
-    """One Pololu HP micro metal gearmotor, values at the 6 V spec voltage (joint side)."""
+    """One gearmotor of the robot file, at its spec voltage (joint side)."""
 
     omega_nl: float  # [rad/s] no-load speed
     tau_stall: float  # [N*m] stall torque
@@ -29,40 +21,57 @@ class MotorPreset:
     source: str
 
 
-# Pololu HP 6 V micro metal gearmotors, stall current 1.6 A for all ratios (Pololu datasheet);
-# speeds and stall torques from MODEL.md (midpoint where it gives a range).
-MOTOR_PRESETS: dict[str, MotorPreset] = {
-    '50:1': MotorPreset(625.0 * _RPM, 0.10, 0.10 / 1.6,
-                        'MODEL.md: ~625 RPM, stall 0.09-0.11 N*m (midpoint); Pololu HP 50:1'),
-    '75:1': MotorPreset(NO_LOAD_SPEED_6V, 0.127, 0.127 / 1.6,
-                        'MODEL.md: 410 RPM, 0.127 N*m; Pololu part 2361 (HP 75:1)'),
-    '100:1': MotorPreset(320.0 * _RPM, 0.19, 0.19 / 1.6,
-                         'MODEL.md: ~320 RPM, stall 0.17-0.21 N*m (midpoint); Pololu HP 100:1'),
-}
-_DEFAULT_MOTOR = MOTOR_PRESETS['75:1']
+def _presets(robot: Robot) -> dict[str, MotorPreset]:
+    out = {}
+    for p in robot.presets:
+        base = f'motor.presets.{p.name}'
+        source = '; '.join(robot.source(f'{base}.{f}') for f in ('no_load_speed', 'stall_torque'))
+        out[p.name] = MotorPreset(p.no_load_speed, p.stall_torque, p.torque_constant, source)
+    return out
+
+
+_ROBOT = default_robot()
+MOTOR_PRESETS: dict[str, MotorPreset] = _presets(_ROBOT)
+_DEFAULT_MOTOR = MOTOR_PRESETS[_ROBOT.motor]
 
 
 @dataclass(frozen=True)
 class RobotParams:
-    """Parameters of the reduced-order model; every field in SI units."""
+    """Parameters of the reduced-order model, SI units; defaults from the robot file."""
 
-    L: float = 0.182  # [m] link length, MODEL.md (robot as built)
-    m: float = 0.054  # [kg] link mass, MODEL.md
-    alpha: float = WALL_TILT  # [rad] wall tilt from vertical (20 deg), MODEL.md
-    c_x: float = 0.08  # [N] lateral Coulomb drag per link, MODEL.md
-    c_y: float = 0.45  # [N] vertical Coulomb drag per link (spine release), MODEL.md
-    k_isf: float = 2.0  # [-] inertia scale factor (gearbox reflected inertia), MODEL.md
-    g: float = 9.81  # [m/s^2] MODEL.md
-    v_supply: float = SUPPLY_VOLTAGE  # [V] 3S LiPo, MODEL.md
-    v_motor: float = MOTOR_SPEC_VOLTAGE  # [V] motor spec voltage, MODEL.md
-    omega_nl: float = _DEFAULT_MOTOR.omega_nl  # [rad/s] no-load speed at v_motor (75:1)
-    tau_stall: float = _DEFAULT_MOTOR.tau_stall  # [N*m] stall torque at v_motor (75:1)
-    kp: float = 1.0  # [N*m/rad] PD gain, MODEL.md
-    kd: float = 0.1  # [N*m*s/rad] PD gain, MODEL.md
-    v_eps: float = 1e-4  # [m/s] drag sign regularisation tanh(v/v_eps), MODEL.md
-    slip: float = 0.0  # [m] slip down the wall at re-attachment (robot ~0.005), MODEL.md
-    joint_limit: float = JOINT_LIMIT  # [rad] +-90 deg hardware range, MODEL.md
-    k_t: float = _DEFAULT_MOTOR.k_t  # [N*m/A] joint-side torque constant (75:1)
+    L: float = _ROBOT.link.length  # [m] link length
+    m: float = _ROBOT.link.mass  # [kg] link mass
+    alpha: float = _ROBOT.wall.tilt  # [rad] wall tilt from vertical
+    c_x: float = _ROBOT.drag.lateral  # [N] lateral Coulomb drag per link
+    c_y: float = _ROBOT.drag.vertical  # [N] vertical Coulomb drag per link (spine release)
+    k_isf: float = _ROBOT.link.inertia_scale  # [-] inertia scale (gearbox reflected inertia)
+    g: float = _ROBOT.gravity  # [m/s^2]
+    v_supply: float = _ROBOT.supply_voltage  # [V] 3S LiPo
+    v_motor: float = _ROBOT.spec_voltage  # [V] motor spec voltage
+    omega_nl: float = _DEFAULT_MOTOR.omega_nl  # [rad/s] no-load speed at v_motor
+    tau_stall: float = _DEFAULT_MOTOR.tau_stall  # [N*m] stall torque at v_motor
+    kp: float = _ROBOT.kp  # [N*m/rad] PD gain
+    kd: float = _ROBOT.kd  # [N*m*s/rad] PD gain
+    v_eps: float = _ROBOT.drag.velocity_epsilon  # [m/s] drag sign regularisation tanh(v/v_eps)
+    slip: float = _ROBOT.slip  # [m] slip down the wall at re-attachment
+    joint_limit: float = _ROBOT.joint_limit  # [rad] +- hardware range
+    k_t: float = _DEFAULT_MOTOR.k_t  # [N*m/A] joint-side torque constant
+
+    @classmethod
+    def from_robot(cls, robot: Robot, motor: str | None = None) -> RobotParams:
+        """Return the model parameters of ``robot`` with motor preset ``motor`` (installed)."""
+        try:
+            preset = robot.preset(motor)
+        except RobotFileError as err:
+            raise ParamError(str(err)) from None
+        return cls(L=robot.link.length, m=robot.link.mass, alpha=robot.wall.tilt,
+                   c_x=robot.drag.lateral, c_y=robot.drag.vertical,
+                   k_isf=robot.link.inertia_scale, g=robot.gravity,
+                   v_supply=robot.supply_voltage, v_motor=robot.spec_voltage,
+                   omega_nl=preset.no_load_speed, tau_stall=preset.stall_torque,
+                   kp=robot.kp, kd=robot.kd, v_eps=robot.drag.velocity_epsilon,
+                   slip=robot.slip, joint_limit=robot.joint_limit,
+                   k_t=preset.torque_constant)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -121,51 +130,24 @@ def motor_preset(motor: str) -> MotorPreset:
                          f'{", ".join(MOTOR_PRESETS)}') from None
 
 
-def default_config_path() -> pathlib.Path:
-    """Return the path of the packaged ``robot.yaml`` (source tree or installed share/)."""
-    local = pathlib.Path(__file__).resolve().parent.parent / 'config' / CONFIG_NAME
-    if local.is_file():
-        return local
-    from ament_index_python.packages import get_package_share_directory  # only when installed
-    return pathlib.Path(get_package_share_directory('trident_sim')) / 'config' / CONFIG_NAME
+def load_params(path: str | None = None, motor: str | None = None,
+                **overrides: float) -> RobotParams:
+    """Load :class:`RobotParams` from the robot file, an overlay, a motor preset, ``overrides``.
 
-
-def _read_yaml(path: pathlib.Path) -> dict[str, Any]:
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ParamError(f'cannot read parameter file {path}: {exc.strerror}') from None
-    except yaml.YAMLError as exc:
-        raise ParamError(f'parameter file {path} is not valid YAML: {exc}') from None
-    if not isinstance(data, dict) or not isinstance(data.get('robot'), dict):
-        raise ParamError(f'parameter file {path} has no "robot:" mapping')
-    return data
-
-
-def load_params(path: str | None = None, motor: str = '75:1', **overrides: float) -> RobotParams:
-    """Load :class:`RobotParams` from YAML, apply the motor preset, then ``overrides``.
-
-    :param path: YAML file with a ``robot:`` mapping; the packaged ``robot.yaml`` if None.
-    :param motor: motor preset name, '50:1', '75:1' or '100:1'.
-    :param overrides: field values [SI] that replace the file's.
+    :param path: a robot-file overlay (partial ``robot.yaml``, see trident_common.robot)
+        merged onto the packaged robot and wall files; None for the packaged robot alone.
+    :param motor: motor preset name ('50:1', '75:1', '100:1'); None: the installed motor.
+    :param overrides: :class:`RobotParams` field values [SI] that replace the file's.
     :raises ParamError: for a missing file, an unknown key or a non-physical value.
     """
-    file = pathlib.Path(path) if path is not None else default_config_path()
-    data = _read_yaml(file)
-    values = dict(data['robot'])
     known = {f.name for f in fields(RobotParams)}
-    for key in list(values) + list(overrides):
+    for key in overrides:
         if key not in known:
             raise ParamError(f'unknown parameter {key!r} (known: {", ".join(sorted(known))})')
-    presets = data.get('motors') or {}
-    if motor in presets:
-        values.update({k: v for k, v in presets[motor].items() if k != 'source'})
-    else:
-        preset = motor_preset(motor)
-        values.update(omega_nl=preset.omega_nl, tau_stall=preset.tau_stall, k_t=preset.k_t)
-    values.update(overrides)
     try:
-        return RobotParams(**{k: float(v) if isinstance(v, int) else v
-                              for k, v in values.items()})
-    except TypeError as exc:
-        raise ParamError(str(exc)) from None
+        robot = load_robot([path] if path else [])
+    except RobotFileError as err:
+        raise ParamError(str(err)) from None
+    params = RobotParams.from_robot(robot, motor)
+    return replace(params, **{k: float(v) if isinstance(v, int) else v
+                              for k, v in overrides.items()})

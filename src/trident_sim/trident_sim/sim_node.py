@@ -24,7 +24,8 @@ from std_srvs.srv import SetBool, Trigger
 
 from trident_common import names, qos
 from trident_common.convert import pulse_from_msg, stamp_from_ns, stamp_from_seconds
-from trident_common.frames import WALL_TILT
+from trident_common.frames import WALL_ORIGIN, WALL_TILT
+from trident_common.robot import default_robot
 from trident_common.shutdown import init_keeping_context
 from trident_msgs.msg import GaitPulse, MarkerSet, MotorState, PulseStatus
 from trident_sim.backend import SimBackend, StatusEvent, start_state
@@ -95,14 +96,15 @@ class SimNode(Node):
 
     def _declare_parameters(self) -> None:
         big = 1e3
+        robot = default_robot()
         self.declare_parameters('', [
             ('params_file', '', ParameterDescriptor(
-                description='robot YAML (robot: mapping); empty = packaged robot.yaml',
-                read_only=True)),
-            ('motor', '75:1', ParameterDescriptor(
-                description='motor preset: 50:1, 75:1 or 100:1', read_only=True)),
-            ('kp', 1.0, _range('PD proportional gain, both joints [N*m/rad]', 0.0, 100.0)),
-            ('kd', 0.1, _range('PD derivative gain, both joints [N*m*s/rad]', 0.0, 10.0)),
+                description='robot-file overlay (partial trident_description robot.yaml); '
+                'empty = the packaged robot', read_only=True)),
+            ('motor', robot.motor, ParameterDescriptor(
+                description=f'motor preset: {", ".join(robot.motor_names)}', read_only=True)),
+            ('kp', robot.kp, _range('PD proportional gain, both joints [N*m/rad]', 0.0, 100.0)),
+            ('kd', robot.kd, _range('PD derivative gain, both joints [N*m*s/rad]', 0.0, 10.0)),
             ('slip', 0.005, _range('head slip down the wall at each re-attachment [m] '
                                    '(the robot slips ~5 mm)', 0.0, 0.1)),
             ('drag', True, ParameterDescriptor(description='wall Coulomb drag on the links',
@@ -126,7 +128,7 @@ class SimNode(Node):
                 description='starting joint angles [gamma1, gamma2] [rad]', read_only=True)),
             ('wall_tilt', WALL_TILT, _range('wall tilt from vertical [rad] (20 deg)', 0.0,
                                             math.pi / 2 - 1e-3, read_only=True)),
-            ('wall_origin', [0.0, 0.0, 0.0], ParameterDescriptor(
+            ('wall_origin', list(WALL_ORIGIN), ParameterDescriptor(
                 description='wall-frame origin in the mocap world frame [x, y, z] [m]',
                 read_only=True)),
             ('marker_noise', 0.0, _range('marker position noise, std per axis [m]', 0.0, 0.1)),

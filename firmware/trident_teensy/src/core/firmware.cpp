@@ -13,7 +13,7 @@ using proto::MsgType;
 namespace {
 
 // No-load speed at the supply voltage, the host's pulse limit (protocol.md: 78.71 rad/s).
-constexpr float kOmegaMax = 410.0f * 2.0f * kPi / 60.0f * 11.0f / 6.0f;
+constexpr float kOmegaMax = robot::kNoLoadSpeed * robot::kSupplyVoltage / robot::kSpecVoltage;
 constexpr float kRestMax = 60.0f;  // [s]
 constexpr float kKpMax = 20.0f;    // [N*m/rad], protocol.md GAINS range
 constexpr float kKdMax = 2.0f;     // [N*m*s/rad]

@@ -37,7 +37,7 @@ class Firmware {
   static constexpr size_t kRxRing = 1024;
   static constexpr size_t kTxRing = 8192;  // ~140 ms of 1 kHz telemetry
   static constexpr uint16_t kDefaultRateHz = 200;
-  static constexpr uint16_t kDefaultWatchdogMs = 250;
+  static constexpr uint16_t kDefaultWatchdogMs = robot::kWatchdogMs;
   static constexpr uint16_t kMaxTelemetryHz = 1000;
   static constexpr uint32_t kFwHeartbeatMs = 100;
 

@@ -1,32 +1,36 @@
-// Robot constants the firmware uses, SI units, with their source (see /work/shared/MODEL.md).
+// Constants the firmware uses, SI units. The robot's own (motor, gains, joint range, encoder,
+// watchdog) come from robot_params.h, generated from trident_description/config/robot.yaml;
+// what is left here are the firmware's choices.
 #pragma once
 
 #include <cstdint>
+
+#include "robot_params.h"
 
 namespace trident {
 
 constexpr float kPi = 3.14159265358979f;
 
-// Pololu 75:1 HP micro metal gearmotor (part 2361) at its 6 V spec voltage, joint side.
+// The installed gearmotor at its spec voltage, joint side.
 struct MotorParams {
-  float tau_stall = 0.127f;                  // [N*m], MODEL.md parameter table
-  float omega_nl = 410.0f * 2.0f * kPi / 60.0f;  // [rad/s], 410 RPM, MODEL.md
-  float v_motor = 6.0f;                      // [V], motor spec voltage
-  float k_t = 0.127f / 1.6f;                 // [N*m/A], stall torque / 1.6 A stall (Pololu 2361)
+  float tau_stall = robot::kStallTorque;    // [N*m]
+  float omega_nl = robot::kNoLoadSpeed;     // [rad/s]
+  float v_motor = robot::kSpecVoltage;      // [V], motor spec voltage
+  float k_t = robot::kTorqueConstant;       // [N*m/A], stall torque / stall current
 };
 
 struct ControlParams {
-  float kp = 1.0f;                 // [N*m/rad], MODEL.md
-  float kd = 0.1f;                 // [N*m*s/rad], MODEL.md
-  float joint_limit = kPi / 2.0f;  // [rad], +-90 deg hardware range
+  float kp = robot::kKp;                    // [N*m/rad]
+  float kd = robot::kKd;                    // [N*m*s/rad]
+  float joint_limit = robot::kJointLimit;   // [rad], +- hardware range
   // A joint this far beyond the limit has left it: motors off. Covers PD overshoot at a 90 deg
   // pulse without letting the links reach the mechanical stop at speed.
   float limit_margin = 5.0f * kPi / 180.0f;  // [rad]
   float min_bus_voltage = 6.0f;    // [V], below this nothing is driven (3S LiPo is 9.0-12.6 V)
 };
 
-// Encoder: 12 CPR (quadrature, all edges) on the motor shaft x 75.81:1 gearbox.
-constexpr float kCountsPerRev = 909.72f;  // [counts/rev], 12 x 75.81 (MODEL.md "about 910")
+// Encoder: quadrature, all edges, on the motor shaft, times the gear ratio.
+constexpr float kCountsPerRev = robot::kCountsPerRev;  // [counts/rev]
 constexpr float kRadPerCount = 2.0f * kPi / kCountsPerRev;
 
 constexpr uint32_t kControlPeriodUs = 1000;  // 1 kHz loop

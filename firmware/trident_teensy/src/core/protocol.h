@@ -6,6 +6,8 @@
 #include <cstdint>
 #include <cstring>
 
+#include "robot_params.h"
+
 namespace trident {
 namespace proto {
 
@@ -238,7 +240,7 @@ struct Gains {
 struct Config {
   static constexpr MsgType kType = MsgType::kConfig;
   uint16_t telemetry_rate_hz = 200;  // [Hz], 0 = off
-  uint16_t watchdog_ms = 250;        // [ms]
+  uint16_t watchdog_ms = robot::kWatchdogMs;  // [ms]
   template <class V> void visit(V &v) {
     v("telemetry_rate_hz", telemetry_rate_hz);
     v("watchdog_ms", watchdog_ms);

@@ -3,6 +3,8 @@
 
 #include <cstdint>
 
+#include "robot_params.h"
+
 namespace trident {
 
 // Why the motors were stopped, or an enable refused.
@@ -15,7 +17,7 @@ enum class Trip : uint8_t {
 
 class Safety {
  public:
-  explicit Safety(uint32_t watchdog_ms = 250) : watchdog_ms_(watchdog_ms) {}
+  explicit Safety(uint32_t watchdog_ms = robot::kWatchdogMs) : watchdog_ms_(watchdog_ms) {}
 
   // Enable the motors, clearing the ESTOP latch and the watchdog flag. Refused (returns the
   // reason, state unchanged) while a joint is outside its limit or a driver reports a fault.
