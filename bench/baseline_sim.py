@@ -1,6 +1,6 @@
 """Plain baseline for the trident_sim benchmarks: one scipy ``solve_ivp`` run per point.
 
-Every right-hand-side call builds and solves the 9x9 Newton-Euler system of MODEL.md
+Every right-hand-side call builds and solves the 9x9 Newton-Euler system of docs/model.md#stance
 (:func:`trident_sim.dynamics.newton_euler_stance` / ``newton_euler_flight``), lift-off and apex
 are ``solve_ivp`` terminal events, and each command segment is integrated separately so the
 PD command is never integrated across a breakpoint. Same state layout (including the two work

@@ -28,7 +28,7 @@ class DescriptionError(ValueError):
 
 
 class Backend(enum.Enum):
-    """What stands behind the backend topics and services (contracts.md)."""
+    """What stands behind the backend topics and services (docs/contract.md#backends)."""
 
     SIM = 'sim'
     ROBOT = 'robot'

@@ -1,4 +1,4 @@
-"""``driver_node``: the Teensy backend, a drop-in replacement for the sim node (contracts.md).
+"""``driver_node``: the Teensy backend, a drop-in replacement for the sim node (docs/contract.md).
 
 Serial I/O runs in :class:`~trident_driver.transport.SerialTransport`'s reader thread, which
 also accounts every packet in the session and publishes each TELEMETRY frame at once (the 1 kHz
@@ -69,7 +69,7 @@ TICK_PERIOD = 0.02  # [s] housekeeping: heartbeats, timeouts, pulse dispatch
 COMMAND_TIMEOUT = 0.5  # [s] for the ACK of ENABLE / DISABLE
 COMMAND_ATTEMPTS = 3  # ENABLE / DISABLE are idempotent: resent when the ACK is lost
 NO_ACK = 'no acknowledgement'
-MAX_TELEMETRY_RATE = 1000.0  # [Hz], contracts.md
+MAX_TELEMETRY_RATE = 1000.0  # [Hz], docs/contract.md#backend-topics
 
 
 def _descriptor(text: str, lo: float | None = None, hi: float | None = None,

@@ -171,7 +171,7 @@ class Estop(Message):
 
 @dataclass(frozen=True)
 class PulseCmd(Message):
-    """Run one triangular pulse (MODEL.md), SI units, IEEE-754 binary32."""
+    """Run one triangular pulse (docs/model.md#command), SI units, IEEE-754 binary32."""
 
     TYPE = MsgType.PULSE
     LAYOUT = '<Iffff'

@@ -35,8 +35,8 @@ class Displacement:
 class DisplacementTable:
     """Sim-made single-pulse displacements on a (gamma_max, |omega_c|) grid.
 
-    ``dx`` is for a positive (leftward) omega_c; a negative omega_c mirrors it (MODEL.md check:
-    reversing omega_c gives the same dy and a mirrored dx).
+    ``dx`` is for a positive (leftward) omega_c; a negative omega_c mirrors it (reversing
+    omega_c gives the same dy and a mirrored dx, docs/model.md#checks).
     """
 
     gamma_max: np.ndarray  # (G,) [rad], increasing
@@ -180,7 +180,8 @@ class DisplacementModel:
         The weight of a new jump is ``1 / (prior_weight + n)`` with n capped at ``memory``, a
         Bayesian mean with the table as prior that turns into an exponential mean. With
         ``mirror`` the mirrored kind (opposite sign of omega_c) learns the same jump with dx
-        negated (MODEL.md symmetry), so exploring one side does not make the other look better.
+        negated (mirror symmetry, docs/model.md#checks), so exploring one side does not make
+        the other look better.
 
         :raises KeyError: ``key`` is not a modelled pulse kind.
         :raises ValueError: the measurement is NaN or infinite.

@@ -1,6 +1,6 @@
 """Steering regimes of the Trident robot and the pulses they produce (pure core).
 
-The regimes are the ones run on the robot (MODEL.md, "Steering regimes"): VERTICAL alternates the
+The regimes are the ones run on the robot (docs/model.md#regimes): VERTICAL alternates the
 sign of omega_c every pulse so the lateral motions cancel, LATERAL_LEFT and LATERAL_RIGHT repeat
 one signed pulse, CUSTOM takes its own parameters.
 """
@@ -14,7 +14,7 @@ from trident_common.pulse import Pulse, PulseLimits, validate_pulse
 
 DEG = math.pi / 180.0
 PAPER_PULSE_RATE = 1.3  # [Hz], actuation rate of the climbing experiments (paper)
-PAPER_OMEGA_E = 900.0 * DEG  # [rad/s], 75:1 optimum extension rate (paper, MODEL.md)
+PAPER_OMEGA_E = 900.0 * DEG  # [rad/s], 75:1 optimum extension rate (paper, docs/model.md#regimes)
 MAX_PULSE_RATE = 20.0  # [Hz], above this a rate is almost certainly a unit mistake
 
 
@@ -49,7 +49,7 @@ class RegimeShape:
     alternate: bool = False
 
 
-# MODEL.md "Steering regimes" (robot experiments of the paper).
+# docs/model.md#regimes (robot experiments of the paper).
 REGIME_SHAPES: dict[Regime, RegimeShape] = {
     Regime.VERTICAL: RegimeShape(90.0 * DEG, 1000.0 * DEG, alternate=True),
     Regime.LATERAL_LEFT: RegimeShape(50.0 * DEG, 2000.0 * DEG),

@@ -32,7 +32,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[3]
 RATE = 100.0  # [Hz] Vicon
 TEL_RATE = 1000.0  # [Hz] joint telemetry (the backends' maximum telemetry_rate)
 HOLD_AFTER = 0.6  # [s] the robot sits still after the last pulse while the capture runs on
-SLIP = 0.005  # [m] MODEL.md: the robot typically slips about 5 mm
+SLIP = 0.005  # [m] docs/model.md#constants: the robot typically slips about 5 mm
 ORIGIN = (0.4, -0.3, 0.2)  # [m] wall origin in the Vicon world
 MM = 1e-3
 

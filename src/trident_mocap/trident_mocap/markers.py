@@ -18,8 +18,8 @@ from trident_common.names import HEAD_MARKERS
 
 UNIT_SCALE = {'m': 1.0, 'mm': 1e-3}  # input unit -> metres
 # Head-marker cluster size bounds for the unit sanity check: the markers sit +-0.02 m from the
-# head point (contracts.md), so the cluster spans a few cm; mm read as m or m read as mm is off
-# by 1000 and lands far outside.
+# head point (docs/contract.md#markers), so the cluster spans a few cm; mm read as m or m read
+# as mm is off by 1000 and lands far outside.
 MIN_CLUSTER_SPAN = 2e-3  # [m]
 MAX_CLUSTER_SPAN = 0.5  # [m]
 MAX_COORDINATE = 100.0  # [m], no lab is larger; beyond this the unit is wrong
@@ -258,7 +258,7 @@ def head_from_markers(positions: np.ndarray, names: Sequence[str], config: Marke
 def contract_markers(head_xy: np.ndarray, theta1: np.ndarray, *, alpha: float = WALL_TILT,
                      origin: Sequence[float] = (0.0, 0.0, 0.0), spacing: float = 0.02,
                      height: float = 0.015) -> np.ndarray:
-    """Return (N, 4, 3) world positions [m] of head1..head4 in the contracts.md layout.
+    """Return (N, 4, 3) world positions [m] of head1..head4 in the docs/contract.md#markers layout.
 
     head1/head2 = P1 +- ``spacing`` along link 1 (angle ``theta1``), head3/head4 = P1 +-
     ``spacing`` across it, all ``height`` out of the wall. The inverse of the default

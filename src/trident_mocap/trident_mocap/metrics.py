@@ -1,7 +1,7 @@
 """Split a head trajectory into jumps and measure each one (pure numpy).
 
-A jump is one stance plus one flight (MODEL.md). In stance the head is pinned, so the head track
-is a staircase: holds separated by motion. A *hold* is a frame inside a window of
+A jump is one stance plus one flight (docs/model.md#transitions). In stance the head is pinned,
+so the head track is a staircase: holds separated by motion. A *hold* is a frame inside a window of
 ``hold_frames`` frames whose x and y span less than ``hold_tolerance``. A motion run between two
 holds is a jump when the head rises (or moves sideways) more than ``min_jump`` from the
 preceding hold.
@@ -18,8 +18,10 @@ Per jump (all in the wall frame, head point):
   the joint angles without torques, see ``_onset``), otherwise the previous re-attachment (or
   the start of the first hold);
 - motor work: ``W = integral k_T * gear_ratio * (gdot1 i1 + gdot2 i2) dt`` from start to apex
-  (MODEL.md: "motor work from pulse start to apex"), from joint torques if no currents;
-- efficiency ``M g apex_rise / W`` and specific resistance ``1 / efficiency`` (MODEL.md).
+  (docs/model.md#efficiency: motor work from pulse start to apex), from joint torques if no
+  currents;
+- efficiency ``M g apex_rise / W`` and specific resistance ``1 / efficiency``
+  (docs/model.md#efficiency).
 """
 from __future__ import annotations
 

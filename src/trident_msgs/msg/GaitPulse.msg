@@ -1,4 +1,4 @@
-# One triangular joint-angle pulse (MODEL.md "Command and controller").
+# One triangular joint-angle pulse (docs/model.md#command).
 # Joint 2 is always commanded mirrored: gamma2_c = -gamma_c.
 std_msgs/Header header       # stamp: when the pulse was issued; frame_id unused
 uint32 id                    # caller-chosen pulse id, echoed in PulseStatus

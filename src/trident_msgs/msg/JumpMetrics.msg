@@ -15,7 +15,7 @@ float64 stance_duration      # [s]
 float64 flight_duration      # [s]
 float64 duration             # jump start to re-attachment [s]
 float64 motor_work           # signed motor work, pulse start to apex [J]; NaN without telemetry
-float64 efficiency           # M*g*apex_rise/motor_work [-] (MODEL.md); NaN when unknown
+float64 efficiency           # M*g*apex_rise/motor_work [-] (docs/model.md#efficiency); NaN when unknown
 float64 specific_resistance  # 1/efficiency [-]; NaN when unknown
 uint32 gap_frames            # frames missing, occluded or interpolated within the jump
 bool valid                   # false when too many gap frames: left out of summaries

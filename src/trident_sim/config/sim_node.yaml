@@ -5,9 +5,9 @@
 trident_sim:
   ros__parameters:
     params_file: ''                # robot-file overlay; '' = the packaged robot
-    slip: 0.005                    # [m] slip at each re-attachment (robot ~5 mm, MODEL.md)
+    slip: 0.005                    # [m] slip at each re-attachment (robot ~5 mm, docs/model.md)
     drag: true                     # wall Coulomb drag C_x, C_y per link
-    telemetry_rate: 200.0          # [Hz] JointState + MotorState, 1..1000 (contracts.md)
+    telemetry_rate: 200.0          # [Hz] JointState + MotorState, 1..1000 (docs/contract.md)
     real_time_factor: 1.0          # sim s per wall s; 0 = as fast as possible (+ /clock)
     publish_clock: false           # /clock + sim-time stamps also at real time
     start_head: [0.0, 0.0]         # [m] head position in the wall frame

@@ -95,7 +95,7 @@ def test_states_are_continuous_across_the_stance_to_flight_map():
     pos_f, vel_f = dyn.com_state(P.L, r.theta[k + 1], r.theta_dot[k + 1], r.head[k + 1],
                                  r.head_vel[k + 1])
     assert np.all(pos_s == pos_f) and np.all(vel_s == vel_f)
-    # MODEL.md's map for link 1's CoM relative to the head.
+    # docs/model.md#transitions: the map for link 1's CoM relative to the head.
     th1, w1 = r.theta[k, 0], r.theta_dot[k, 0]
     half = P.L / 2
     assert pos_f[0] - r.head[k] == pytest.approx([half * math.cos(th1), half * math.sin(th1)])

@@ -46,8 +46,9 @@ class PulseCommand:
 
     Compress from 0 to ``sign(omega_c)*gamma_max`` at ``|omega_c|``, extend back to 0 at
     ``omega_e``, rest for ``rest_time``. ``omega_cmd`` is the time derivative of gamma_c, so
-    while extending it is ``-sign(omega_c)*omega_e`` (MODEL.md writes -omega_E for the
-    positive direction). Segments are closed on the left: at a breakpoint the later one holds.
+    while extending it is ``-sign(omega_c)*omega_e`` (docs/model.md#command; the paper writes
+    -omega_E for the positive direction). Segments are closed on the left: at a breakpoint the
+    later one holds.
     """
 
     def __init__(self, pulse: Pulse) -> None:

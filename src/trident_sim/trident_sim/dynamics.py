@@ -3,7 +3,7 @@
 Two formulations live here:
 
 * :func:`newton_euler_stance` / :func:`newton_euler_flight`: the 9x9 Newton-Euler systems of
-  MODEL.md, written link by link. They are the reference the tests check.
+  docs/model.md (stance, flight), written link by link. They are the reference the tests check.
 * :func:`reduced_dynamics`: the same mechanics projected onto the generalised coordinates
   (head position h and link angles theta), batched over a leading axis. Stance solves the 3x3
   mass-matrix system; flight eliminates the head acceleration (Schur complement on the
@@ -11,9 +11,10 @@ Two formulations live here:
   momentum and F_2, F_3 by back-substitution through the links. This is what the integrators
   use: it is the 9x9 solution, only cheaper.
 
-Conventions (MODEL.md): link i runs from P_i to P_i + L*e_i, e_i = (cos th_i, sin th_i); the
-head is P_1; CoM of link i is ``h + sum_j W[i, j]*e_j``; F_i is the force of link i-1 (the wall
-for i = 1) on link i at P_i; joint torque tau_k acts +tau_k on link k+1 and -tau_k on link k.
+Conventions (docs/model.md#conventions): link i runs from P_i to P_i + L*e_i,
+e_i = (cos th_i, sin th_i); the head is P_1; CoM of link i is ``h + sum_j W[i, j]*e_j``; F_i is
+the force of link i-1 (the wall for i = 1) on link i at P_i; joint torque tau_k acts +tau_k on
+link k+1 and -tau_k on link k.
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ import numpy as np
 
 from trident_sim.params import RobotParams
 
-# Generalised-torque map U (MODEL.md): Q_theta = U @ tau.
+# Generalised-torque map U (docs/model.md#conventions): Q_theta = U @ tau.
 U = np.array([[-1.0, 0.0], [1.0, -1.0], [0.0, 1.0]])
 
 
@@ -130,7 +131,7 @@ def _newton_euler(params: RobotParams, theta: np.ndarray, theta_dot: np.ndarray,
 
 def newton_euler_stance(params: RobotParams, theta: np.ndarray, theta_dot: np.ndarray,
                         tau: np.ndarray, drag: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """Solve the 9x9 stance system (head pinned) of MODEL.md.
+    """Solve the 9x9 stance system (head pinned) of docs/model.md#stance.
 
     :param theta: link angles (3,) [rad]; :param theta_dot: link rates (3,) [rad/s].
     :param tau: joint torques (2,) [N*m].
@@ -147,7 +148,7 @@ def newton_euler_stance(params: RobotParams, theta: np.ndarray, theta_dot: np.nd
 def newton_euler_flight(params: RobotParams, theta: np.ndarray, theta_dot: np.ndarray,
                         com1_vel: np.ndarray, tau: np.ndarray,
                         drag: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Solve the 9x9 flight system (head free) of MODEL.md.
+    """Solve the 9x9 flight system (head free) of docs/model.md#flight.
 
     :param com1_vel: velocity (2,) of link 1's CoM [m/s].
     :return: ``(theta_ddot (3,), com1_acc (2,) [m/s^2], forces (3, 2) [N])`` with F_1 = 0.

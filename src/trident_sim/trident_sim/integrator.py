@@ -6,7 +6,7 @@ works on arrays of points rather than on one jump at a time. The tableau, error 
 controller are scipy's ``RK45`` (same rtol/atol meaning as ``solve_ivp``), and steps are cut at
 every command breakpoint so the discontinuous PD command is never integrated across.
 
-Events and the choices MODEL.md leaves open:
+Events and the choices the paper leaves open (docs/model.md#transitions):
 
 * Lift-off: Fy_1 falling through 0 inside a step is located on the 4th-order dense output by
   the Illinois method (each trial evaluates the dynamics); Fy_1 is also evaluated right after

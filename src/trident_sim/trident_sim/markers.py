@@ -1,7 +1,7 @@
 """Simulated Vicon head markers (pure core): layout, noise, latency, drops and occlusion.
 
-Layout (contracts.md): four markers rigid on link 1 around the head point P1, at +-0.02 m
-along link 1 (head1, head2) and +-0.02 m across it (head3, head4), all 0.015 m out of the
+Layout (docs/contract.md#markers): four markers rigid on link 1 around the head point P1, at
++-0.02 m along link 1 (head1, head2) and +-0.02 m across it (head3, head4), all 0.015 m out of the
 wall, so their centroid is P1 + 0.015 m wall-z. Positions are published in the world frame.
 """
 from __future__ import annotations
@@ -14,10 +14,10 @@ import numpy as np
 
 from trident_common.frames import WALL_ORIGIN, WALL_TILT, wall_rotation
 
-ALONG = 0.02  # [m] marker offset along link 1 (contracts.md)
-ACROSS = 0.02  # [m] marker offset across link 1 in the wall plane (contracts.md)
-HEIGHT = 0.015  # [m] marker height out of the wall (contracts.md)
-MARKER_RATE = 100.0  # [Hz] Vicon frame rate (contracts.md)
+ALONG = 0.02  # [m] marker offset along link 1 (docs/contract.md#markers)
+ACROSS = 0.02  # [m] marker offset across link 1 in the wall plane (docs/contract.md#markers)
+HEIGHT = 0.015  # [m] marker height out of the wall (docs/contract.md#markers)
+MARKER_RATE = 100.0  # [Hz] Vicon frame rate (docs/contract.md#markers)
 
 
 def marker_positions_wall(head: np.ndarray, theta1: float) -> np.ndarray:

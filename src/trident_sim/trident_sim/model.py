@@ -6,12 +6,12 @@
 Both use :class:`trident_sim.integrator.BatchIntegrator` with one point; the sweep uses it with
 many.
 
-Choices left open by MODEL.md:
+Choices left open by the paper (docs/model.md#efficiency, #numerics):
 
 * A pulse that does not lift off is integrated until ``t_max`` (default: pulse end + 0.25 s)
   and reported with ``lifted_off = False``, zero displacement, efficiency 0 and specific
   resistance inf.
-* Efficiency uses g (not g cos alpha), as MODEL.md writes it: ``eta = 3 m g dy_apex / W``
+* Efficiency uses g (not g cos alpha), as the paper writes it: ``eta = 3 m g dy_apex / W``
   with W the signed motor work from pulse start to the apex; NaN when W <= 0.
 * ``net_dy`` is the head rise after re-attachment and slip (single jump: apex rise - slip).
 """

@@ -7,12 +7,12 @@ Coulomb drag taken linearly implicit (the mass matrix gains ``h * dD/dv``). With
 v_eps = 1e-4 m/s the drag's velocity Jacobian is ~8e4 1/s, which an explicit step of 0.5 ms
 would turn into chatter; the implicit term keeps a stuck link stuck at any step size.
 
-Choices left open by MODEL.md and made here:
+Choices left open by the paper and made here (docs/model.md#transitions, #numerics):
 
 * Lift-off is tested at the start of every substep with the held torque, i.e. also right after
   every torque change (so at every command breakpoint). Flight starts when Fy_1 <= 0 and the
-  free head would accelerate up the wall; if it would not, flight would end at once (MODEL.md:
-  flight lasts while the head rises), so the spines keep holding (in tension).
+  free head would accelerate up the wall; if it would not, flight would end at once (flight
+  lasts while the head rises, docs/model.md#flight), so the spines keep holding (in tension).
 * The apex is located inside a substep by linear interpolation of the head's vertical
   velocity; the state is interpolated to it, the plastic impact applied, the slip applied as a
   rigid translation down the wall (velocities unchanged), and the rest of the substep is

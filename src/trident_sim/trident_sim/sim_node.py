@@ -1,4 +1,4 @@
-"""``sim_node``: the simulated robot, a drop-in replacement for ``driver_node`` (contracts.md).
+"""``sim_node``: the simulated robot, a drop-in replacement for ``driver_node`` (docs/contract.md).
 
 A timer advances :class:`~trident_sim.backend.SimBackend` by whole 1 kHz control periods, in
 real time scaled by ``real_time_factor``, or as fast as possible (``real_time_factor`` 0). When
@@ -37,7 +37,7 @@ CONTROL_RATE = 1000.0  # [Hz] the firmware's PD loop
 REALTIME_PERIOD = 0.005  # [s] wall period of the stepping timer in real-time mode
 FAST_CHUNK = 0.1  # [s] simulated per timer callback when running as fast as possible
 MAX_LAG = 0.2  # [s] simulated; further behind than this the real-time anchor is reset
-MAX_TELEMETRY_RATE = 1000.0  # [Hz] contracts.md
+MAX_TELEMETRY_RATE = 1000.0  # [Hz] docs/contract.md#backend-topics
 SHUTDOWN_ACK_TIMEOUT = 0.5  # [s] wait for readers to acknowledge the final motor state
 
 

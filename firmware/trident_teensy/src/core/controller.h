@@ -7,7 +7,7 @@
 namespace trident {
 
 // Torque range [N*m] the motor can give at joint speed `gamma_dot` [rad/s] on bus `v_bus` [V]
-// (MODEL.md): tau_max = max(0, V*tau_st - tau_st/omega_nl*max(gd, 0)), tau_min mirrored.
+// (docs/model.md#controller): tau_max = max(0, V*tau_st - tau_st/omega_nl*max(gd, 0)), tau_min mirrored.
 struct TorqueRange {
   float lo;
   float hi;

@@ -1,4 +1,4 @@
-// Triangular joint-angle pulse (MODEL.md "Command and controller") and the runner that steps
+// Triangular joint-angle pulse (docs/model.md#command) and the runner that steps
 // one pulse through its phases at the control rate.
 #pragma once
 

@@ -1,9 +1,10 @@
 """``ros2 run trident_sim optimize``: single-shooting design optimisation per motor.
 
 Maximises the drag-free apex rise of one jump over X = [L, gamma_max, omega_C, omega_E, Kp,
-Kd] with Nelder-Mead inside bounds (MODEL.md). The link mass is kept at its built value when
-L changes (the paper does not say how mass scales); the inertia follows I = k_isf m L^2 / 12.
-The search runs in coordinates scaled to the bounds so that every component moves alike.
+Kd] with Nelder-Mead inside bounds (docs/model.md#studies). The link mass is kept at its built
+value when L changes (the paper does not say how mass scales); the inertia follows
+I = k_isf m L^2 / 12. The search runs in coordinates scaled to the bounds so that every
+component moves alike.
 """
 from __future__ import annotations
 
@@ -22,7 +23,8 @@ from trident_sim.plant import SimulationError
 from trident_sim.studies.common import DEG, robot_params
 
 NAMES = ('L', 'gamma_max', 'omega_c', 'omega_e', 'kp', 'kd')
-# The paper's optima (MODEL.md): L [m], gamma_max [rad], omega_C, omega_E [rad/s], Kp, Kd.
+# The paper's optima (docs/model.md#studies): L [m], gamma_max [rad], omega_C, omega_E [rad/s],
+# Kp, Kd.
 PAPER = {
     '75:1': (0.182, 140 * DEG, 1580 * DEG, 900 * DEG, 1.0, 0.1),
     '50:1': (0.089, 125 * DEG, 718 * DEG, 682 * DEG, 1.6, 0.02),
