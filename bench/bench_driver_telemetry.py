@@ -177,7 +177,8 @@ def run_driver(link: str, master: int, rate: float, seconds: float,
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
 
-    from trident_common import names, qos
+    from trident_common import names
+    from trident_common_ros import qos
     from trident_driver.messages import Version
 
     # the driver converts with the VERSION value, which travels as binary32

@@ -3,20 +3,20 @@
 <package format="3">
   <name>trident_common</name>
   <version>0.1.0</version>
-  <description>Shared names, QoS, pulse limits and the robot-file loader of the Trident stack.</description>
+  <description>Shared names, frames, pulse limits and the robot-file loader of the Trident stack (pure Python, no rclpy).</description>
   <maintainer email="trident@example.com">Trident maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <depend>rclpy</depend>
-  <depend>trident_msgs</depend>
-  <depend>builtin_interfaces</depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- finds the installed robot file; without it the source tree's is used -->
   <exec_depend>ament_index_python</exec_depend>
   <!-- the robot file (config/robot.yaml, wall.yaml) that trident_common.robot reads -->
   <exec_depend>trident_description</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
+  <test_depend>python3-pytest-rerunfailures</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

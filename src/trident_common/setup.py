@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='Trident maintainers',
     maintainer_email='trident@example.com',
-    description='Shared names, QoS and pulse limits of the Trident stack (pure Python core).',
+    description='Shared names, frames, pulse limits and the robot-file loader (pure Python).',
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={

@@ -12,6 +12,8 @@
 
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
+  <!-- Steer.action: goal ids and status (rosidl adds the dependency for an action) -->
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>

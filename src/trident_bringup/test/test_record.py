@@ -17,7 +17,8 @@ from sensor_msgs.msg import JointState
 import yaml
 
 from trident_bringup.recording import TopicFilter
-from trident_common import names, qos
+from trident_common import names
+from trident_common_ros import qos
 from trident_msgs.msg import GaitPulse
 
 ROOT = pathlib.Path(__file__).resolve().parents[3]

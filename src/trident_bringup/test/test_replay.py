@@ -13,7 +13,8 @@ from sensor_msgs.msg import JointState
 from trident_bringup.bagtypes import make_typestore
 from trident_bringup.bagwriter import BagWriter
 from trident_bringup.playback import BagSource, Pacer, PlaybackError
-from trident_common import names, qos
+from trident_common import names
+from trident_common_ros import qos
 from trident_msgs.msg import GaitPulse
 
 T0 = 1_700_000_000_000_000_000  # [ns]

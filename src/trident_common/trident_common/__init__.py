@@ -1,1 +1,1 @@
-"""Shared names, QoS and pulse limits of the Trident stack (pure Python core)."""
+"""Shared names, frames, pulse limits and the robot-file loader of the Trident stack (pure)."""

@@ -10,7 +10,8 @@ import pytest
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
-from trident_common import names, qos
+from trident_common import names
+from trident_common_ros import qos
 from trident_msgs.msg import GaitPulse, MotorState, PulseStatus
 
 pytestmark = pytest.mark.slow

@@ -58,8 +58,9 @@ def test_emulator_mocap_publishes_the_plants_head_markers_at_100_hz_in_wall_time
         processes, make_node, executor, spin, tmp_path):
     import numpy as np
 
-    from trident_common import names, qos
+    from trident_common import names
     from trident_common.frames import wall_to_world
+    from trident_common_ros import qos
     from trident_msgs.msg import MarkerSet
     from trident_sim.markers import marker_positions_wall
 

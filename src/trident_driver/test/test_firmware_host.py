@@ -255,7 +255,8 @@ def test_driver_node_on_the_firmware_runs_a_pulse_and_reports_watchdog_estop_and
     from sensor_msgs.msg import JointState
     from std_srvs.srv import SetBool, Trigger
 
-    from trident_common import names, qos
+    from trident_common import names
+    from trident_common_ros import qos
     from trident_msgs.msg import GaitPulse, MotorState, PulseStatus
 
     driver = processes.start('trident_driver', 'driver_node', '--ros-args',

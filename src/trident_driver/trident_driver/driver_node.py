@@ -32,11 +32,12 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
-from trident_common import names, qos
-from trident_common.convert import pulse_from_msg
+from trident_common import names
 from trident_common.pulse import DISABLED_REASON, ESTOP_REASON, StatusEvent
 from trident_common.robot import default_robot
-from trident_common.shutdown import init_keeping_context
+from trident_common_ros import qos
+from trident_common_ros.convert import pulse_from_msg
+from trident_common_ros.shutdown import init_keeping_context
 from trident_driver import cdr
 from trident_driver.firmware import MAX_KD, MAX_KP
 from trident_driver.framing import Packet

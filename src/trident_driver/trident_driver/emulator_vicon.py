@@ -12,8 +12,9 @@ import time
 import rclpy
 from rclpy.signals import SignalHandlerOptions
 
-from trident_common import names, qos
-from trident_common.convert import stamp_from_seconds
+from trident_common import names
+from trident_common_ros import qos
+from trident_common_ros.convert import stamp_from_seconds
 from trident_msgs.msg import MarkerSet
 from trident_sim.marker_msg import MarkerSetBuilder
 from trident_sim.markers import MARKER_RATE, MarkerConfig, MarkerSource

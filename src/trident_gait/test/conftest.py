@@ -7,9 +7,10 @@ import threading
 
 import pytest
 
-from trident_common import names, qos
-from trident_common.convert import pulse_from_msg
+from trident_common import names
 from trident_common.pulse import PulseError, validate_pulse
+from trident_common_ros import qos
+from trident_common_ros.convert import pulse_from_msg
 from trident_gait.displacement import Displacement, default_table_path, load_table
 from trident_gait.regimes import active_duration, pulse_duration
 

@@ -10,7 +10,8 @@ import math
 
 import pytest
 
-from trident_common import names, qos
+from trident_common import names
+from trident_common_ros import qos
 
 DEG = math.pi / 180
 WAIT = ('--ros-args', '-p', 'input_wait:=15.0')

@@ -10,7 +10,8 @@ import time
 
 import pytest
 
-from trident_common import names, qos
+from trident_common import names
+from trident_common_ros import qos
 
 DEG = math.pi / 180
 SIM_ARGS = ('--ros-args', '-p', 'real_time_factor:=3.0')

@@ -26,9 +26,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from trident_common import names, qos
-from trident_common.convert import pulse_to_msg
+from trident_common import names
 from trident_common.pulse import JOINT_LIMIT, PulseError, PulseLimits
+from trident_common_ros import qos
+from trident_common_ros.convert import pulse_to_msg
 from trident_gait.displacement import (
     Displacement,
     DisplacementModel,

@@ -19,7 +19,8 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-from trident_common import names, qos
+from trident_common import names
+from trident_common_ros import qos
 from trident_gait.regimes import Regime
 from trident_msgs.action import Steer
 from trident_msgs.msg import Obstacle

@@ -11,8 +11,9 @@ from rclpy.parameter import Parameter
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
 
-from trident_common import names, qos
+from trident_common import names
 from trident_common.frames import wall_rotation, wall_to_world
+from trident_common_ros import qos
 from trident_mocap.markers import contract_markers
 from trident_mocap.mocap_node import MocapNode
 from trident_mocap.synthetic import staircase

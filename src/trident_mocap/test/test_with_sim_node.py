@@ -17,8 +17,9 @@ from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
-from trident_common import names, qos
+from trident_common import names
 from trident_common.pulse import Pulse
+from trident_common_ros import qos
 from trident_mocap.analysis import analyze, capture_from_markers
 from trident_mocap.markers import MarkerConfig
 from trident_mocap.metrics import MetricsParams, Telemetry

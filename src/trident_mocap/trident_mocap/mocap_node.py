@@ -20,9 +20,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from trident_common import names, qos
-from trident_common.convert import stamp_from_seconds
+from trident_common import names
 from trident_common.frames import WALL_ORIGIN, WALL_TILT
+from trident_common_ros import qos
+from trident_common_ros.convert import stamp_from_seconds
 from trident_mocap.live import LiveAnalyzer
 from trident_mocap.markers import (
     LayoutLearner,

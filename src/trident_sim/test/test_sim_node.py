@@ -9,8 +9,9 @@ import time
 import numpy as np
 import pytest
 
-from trident_common import names, qos
+from trident_common import names
 from trident_common.frames import wall_to_world
+from trident_common_ros import qos
 from trident_sim.markers import marker_positions_wall
 
 DEG = math.pi / 180

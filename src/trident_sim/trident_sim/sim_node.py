@@ -22,11 +22,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
-from trident_common import names, qos
-from trident_common.convert import pulse_from_msg, stamp_from_ns, stamp_from_seconds
+from trident_common import names
 from trident_common.frames import WALL_ORIGIN, WALL_TILT
 from trident_common.robot import default_robot
-from trident_common.shutdown import init_keeping_context
+from trident_common_ros import qos
+from trident_common_ros.convert import pulse_from_msg, stamp_from_ns, stamp_from_seconds
+from trident_common_ros.shutdown import init_keeping_context
 from trident_msgs.msg import GaitPulse, MarkerSet, MotorState, PulseStatus
 from trident_sim.backend import SimBackend, StatusEvent, start_state
 from trident_sim.marker_msg import MarkerSetBuilder

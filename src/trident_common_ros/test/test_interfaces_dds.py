@@ -5,7 +5,8 @@ from geometry_msgs.msg import Point
 import pytest
 from rclpy.action import ActionClient, ActionServer
 
-from trident_common import names, qos
+from trident_common import names
+from trident_common_ros import qos
 from trident_msgs.action import Steer
 from trident_msgs.msg import (
     GaitPulse,

@@ -1,0 +1,23 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>trident_common_ros</name>
+  <version>0.1.0</version>
+  <description>QoS profiles, the shutdown pattern and message conversions of the Trident stack (rclpy).</description>
+  <maintainer email="trident@example.com">Trident maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <depend>rclpy</depend>
+  <depend>trident_common</depend>
+  <depend>trident_msgs</depend>
+  <depend>builtin_interfaces</depend>
+
+  <test_depend>geometry_msgs</test_depend>
+  <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
+  <test_depend>python3-pytest-rerunfailures</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

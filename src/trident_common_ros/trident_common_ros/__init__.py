@@ -1,0 +1,1 @@
+"""QoS profiles, shutdown pattern and message conversions of the Trident stack (rclpy)."""
