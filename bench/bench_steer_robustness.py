@@ -118,7 +118,8 @@ def run_condition(cond: Condition, runs: int, log_root: pathlib.Path) -> tuple[l
     from trident_bringup.description import Backend, BringupOptions, describe
     from trident_bringup.launcher import Bringup
     from trident_bringup.motors import set_motors
-    from trident_common import names, qos
+    from trident_common import names
+    from trident_common_ros import qos
     from trident_gait.commander import TridentCommander
     from trident_msgs.msg import GaitPulse
 

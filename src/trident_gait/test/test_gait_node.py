@@ -10,7 +10,8 @@ import math
 
 import pytest
 
-from trident_common import names, qos
+from trident_common import names
+from trident_common_ros import qos
 
 DEG = math.pi / 180
 WAIT = ('--ros-args', '-p', 'input_wait:=15.0')
@@ -163,18 +164,19 @@ def test_a_signal_during_a_goal_ends_the_node_within_a_second_with_the_goal_ende
     backend = fake_backend(speed_up=1.0)  # a pulse takes 0.77 s: the signal lands mid-goal
     proc = start_gait(processes, client, executor, spin)
     handle = steer(executor, spin, client, (0.0, 0.6))
-    assert spin(executor, lambda: backend.received, 10.0), processes.output(proc)
+    # ask for the result at once, so the request has reached the node before the signal does
     result = handle.get_result_async()
+    assert spin(executor, lambda: backend.received, 10.0), processes.output(proc)
     sent = len(backend.received)
     t0 = time.monotonic()
     proc.send_signal(signum)
-    assert spin(executor, lambda: proc.poll() is not None, 5.0)
+    proc.wait(5.0)  # the result, sent on the way out, waits in the client's reader meanwhile
     took = time.monotonic() - t0
     assert proc.returncode == 0, processes.output(proc)
     assert took < 1.0, f'gait_node took {took:.2f} s to exit'
     assert 'Traceback' not in processes.output(proc)
     assert 'never retrieved' not in processes.output(proc)
-    assert spin(executor, result.done, 5.0)
+    assert spin(executor, result.done, 5.0), processes.output(proc)
     assert result.result().status == GoalStatus.STATUS_ABORTED
     assert result.result().result.message == 'canceled: the gait node is shutting down'
     assert len(backend.received) == sent  # nothing was sent on the way out

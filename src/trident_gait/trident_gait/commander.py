@@ -31,7 +31,8 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from std_srvs.srv import SetBool
 
-from trident_common import names, qos
+from trident_common import names
+from trident_common_ros import qos
 from trident_gait.regimes import Regime
 from trident_msgs.action import Steer
 from trident_msgs.msg import Obstacle

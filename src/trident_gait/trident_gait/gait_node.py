@@ -32,10 +32,11 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from trident_common import names, qos
-from trident_common.convert import pulse_to_msg
+from trident_common import names
 from trident_common.pulse import JOINT_LIMIT, PulseError, PulseLimits
-from trident_common.shutdown import init_keeping_context
+from trident_common_ros import qos
+from trident_common_ros.convert import pulse_to_msg
+from trident_common_ros.shutdown import init_keeping_context
 from trident_gait.displacement import (
     Displacement,
     DisplacementModel,
@@ -66,7 +67,7 @@ MODEL_SOURCES = ('head_pose', 'jump_metrics')
 RESEED = {'omega_e', 'rest_time', 'pulse_rate', 'custom_gamma_max', 'custom_omega_c',
           'displacement_table', 'model_prior_weight', 'model_memory', 'model_prior_sigma'}
 SHUTDOWN_WAIT = 0.5  # [s] for running goals to report their end before the node goes
-RESULT_FLUSH_SPINS = 5
+RESULT_LINGER = 0.1  # [s]
 
 
 def _float(lo: float, hi: float, text: str) -> ParameterDescriptor:
@@ -478,10 +479,12 @@ class GaitNode(Node):
         deadline = time.monotonic() + SHUTDOWN_WAIT
         while self._goals and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-        # The action server answers pending result requests from tasks that run after the
-        # execute coroutine has returned: a few more turns deliver them.
-        for _ in range(RESULT_FLUSH_SPINS):
-            executor.spin_once(timeout_sec=0.01)
+        # The action server answers result requests from tasks that run after the execute
+        # coroutine has returned, and a client's request may still be on its way: linger a
+        # moment to deliver the goals' ends.
+        linger = time.monotonic() + RESULT_LINGER
+        while time.monotonic() < linger:
+            executor.spin_once(timeout_sec=0.02)
 
 
 def _seconds(stamp: object) -> float:
