@@ -20,6 +20,11 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- Study results as Parquet (Ubuntu 24.04 has no python3-pyarrow: rosdep's pip key) -->
+  <exec_depend>python3-pyarrow-pip</exec_depend>
+  <!-- Optional: studies on a Dask cluster (sweep/optimize/uncertainty --cluster) -->
+  <exec_depend>python3-dask</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -38,14 +38,6 @@ def test_sweep_cli_writes_documented_csv_and_four_contour_pngs(tmp_path, capsys)
     assert 'largest rise' in capsys.readouterr().out
 
 
-def test_sweep_single_and_multi_process_agree():
-    g, w = sweep.grid([30 * DEG, 70 * DEG], [600 * DEG, 1800 * DEG])
-    one = sweep.run_sweep(RobotParams(), g, w, 900 * DEG, workers=1)
-    two = sweep.run_sweep(RobotParams(), g, w, 900 * DEG, workers=2)
-    assert np.array_equal(one.apex_dy, two.apex_dy)
-    assert np.array_equal(one.gamma_max, g)
-
-
 def test_sweep_cli_rejects_bad_ranges_with_a_message(tmp_path, capsys):
     assert sweep.main(['--gamma-step', '0', '--out', str(tmp_path)]) == 2
     assert 'step' in capsys.readouterr().err

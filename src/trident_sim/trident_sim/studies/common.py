@@ -1,12 +1,15 @@
-"""Shared command-line plumbing of the studies: robot flags and degree conversions."""
+"""Shared command-line plumbing of the studies: robot and engine flags, the progress bar."""
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
 import math
+import sys
+import time
 
 from trident_sim.params import MOTOR_PRESETS, RobotParams, load_params
-
-DEG = math.pi / 180.0  # [rad/deg]; degrees exist only at the command line and in plots
+from trident_sim.studies.engine import robot_fields
+from trident_sim.studies.space import DEG  # noqa: F401 (re-exported for the studies)
 
 
 def add_robot_flags(parser: argparse.ArgumentParser) -> None:
@@ -37,3 +40,46 @@ def degree_range(lo: float, hi: float, step: float) -> list[float]:
         raise ValueError(f'bad range {lo}..{hi} step {step}: need step > 0 and hi >= lo')
     n = int(math.floor((hi - lo) / step + 1e-9)) + 1
     return [lo + k * step for k in range(n)]
+
+
+def add_engine_flags(parser: argparse.ArgumentParser, chunk_size: int) -> None:
+    """Add the study-engine flags: --workers, --cluster, --chunk-size, --resume, --quiet."""
+    parser.add_argument('--workers', type=int, default=None,
+                        help='local processes (default: all cores)')
+    parser.add_argument('--cluster', default=None, metavar='ADDRESS',
+                        help='run the chunks on Dask: tcp://HOST:8786 (a running scheduler) '
+                             'or local:N (a LocalCluster of N worker processes)')
+    parser.add_argument('--chunk-size', type=int, default=chunk_size,
+                        help=f'points per chunk, one batched call each (default {chunk_size})')
+    parser.add_argument('--resume', default=None, metavar='DIR',
+                        help='finish the study stored in DIR (its own description is used; '
+                             'only the missing chunks are computed)')
+    parser.add_argument('--quiet', action='store_true', help='no progress bar')
+
+
+class ProgressBar:
+    """A one-line text progress bar on stderr."""
+
+    def __init__(self, quiet: bool = False) -> None:
+        self.quiet = quiet
+        self.start = time.monotonic()
+
+    def __call__(self, done: int, total: int) -> None:
+        """Redraw the bar for ``done`` of ``total`` points."""
+        if self.quiet:
+            return
+        width = 30
+        fill = int(width * done / max(total, 1))
+        sys.stderr.write(f'\r[{"#" * fill}{"." * (width - fill)}] {done}/{total} points '
+                         f'{time.monotonic() - self.start:6.1f} s')
+        if done >= total:
+            sys.stderr.write('\n')
+        sys.stderr.flush()
+
+
+def robots_for(args: argparse.Namespace, motors: Sequence[str],
+               **extra: float) -> dict[str, dict[str, float]]:
+    """Resolve the robot (flags, robot YAML, ``extra`` overrides) for every motor preset."""
+    return {motor: robot_fields(robot_params(argparse.Namespace(**{**vars(args),
+                                                                   'motor': motor}), **extra))
+            for motor in motors}
