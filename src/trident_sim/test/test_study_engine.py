@@ -1,0 +1,189 @@
+"""The study engine: same bits everywhere, killed workers, resume, Parquet metadata, --vary."""
+from __future__ import annotations
+
+from dataclasses import replace
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import psutil
+import pyarrow.dataset as ds
+import pyarrow.parquet as pq
+import pytest
+
+from trident_common.pulse import Pulse
+from trident_sim.model import simulate_jump
+from trident_sim.params import RobotParams
+from trident_sim.studies import engine, sweep
+from trident_sim.studies.engine import LocalExecutor, run_study
+from trident_sim.studies.space import DEG, SpecError, parse_vary
+
+# 3-D: 3 lengths x 2 gamma_max x 2 omega_C = 12 short jumps, 2 points per chunk = 6 chunks
+VARY = ['--vary', 'L=0.16:0.2:0.02', '--vary', 'gamma_max=50:70:20',
+        '--vary', 'omega_c=1500,3000']
+
+
+def small_study(chunk_size: int = 2) -> engine.Study:
+    args = sweep.build_parser().parse_args([*VARY, '--chunk-size', str(chunk_size)])
+    return sweep.study_from_args(args)
+
+
+def rows(out: pathlib.Path) -> dict[str, np.ndarray]:
+    return engine.columns(engine.load_results(out)[1])
+
+
+def assert_same_bits(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> None:
+    assert a.keys() == b.keys()
+    for name in a:
+        assert np.array_equal(a[name], b[name], equal_nan=a[name].dtype.kind == 'f'), name
+
+
+@pytest.fixture(scope='module')
+def reference(tmp_path_factory) -> dict[str, np.ndarray]:
+    """The small study computed in this process, one chunk after the other."""
+    out = tmp_path_factory.mktemp('reference')
+    report = run_study(small_study(), out, LocalExecutor(1))
+    assert report.computed == 6
+    return rows(out)
+
+
+def test_study_points_are_the_product_of_the_axes_in_si(reference):
+    assert len(reference['point']) == 12
+    assert np.array_equal(reference['point'], np.arange(12))
+    assert sorted(set(reference['L_m'])) == pytest.approx([0.16, 0.18, 0.2])
+    assert sorted(set(reference['gamma_max_rad'])) == pytest.approx([50 * DEG, 70 * DEG])
+    assert sorted(set(reference['omega_c_rad_s'])) == pytest.approx([1500 * DEG, 3000 * DEG])
+    # each row is the real model's jump for its parameters
+    k = int(np.flatnonzero((reference['L_m'] == 0.2) & (reference['omega_c_rad_s'] == 1500 * DEG)
+                           & (reference['gamma_max_rad'] == 70 * DEG))[0])
+    one = simulate_jump(replace(RobotParams(), L=0.2), Pulse(70 * DEG, 1500 * DEG, 900 * DEG),
+                        rtol=1e-6, atol=1e-9)
+    assert reference['apex_dy_m'][k] == pytest.approx(one.apex_dy, abs=1e-5)
+    assert reference['apex_dx_m'][k] == pytest.approx(one.apex_dx, abs=1e-5)
+    assert np.ptp(reference['apex_dy_m'][reference['omega_c_rad_s'] == 1500 * DEG]) > 0.005
+
+
+def test_local_pool_and_local_cluster_give_identical_bits(reference, tmp_path):
+    run_study(small_study(), tmp_path / 'pool', LocalExecutor(2))
+    assert_same_bits(rows(tmp_path / 'pool'), reference)
+    report = sweep.run(small_study(), tmp_path / 'dask', cluster='local:2')
+    assert report.computed == 6
+    assert_same_bits(rows(tmp_path / 'dask'), reference)
+
+
+def test_a_worker_killed_on_the_dask_cluster_still_gives_identical_bits(reference, tmp_path):
+    killed = []
+    with engine.DaskExecutor('local:2') as ex:
+        def kill_a_busy_worker(res: engine.ChunkResult) -> None:
+            if killed:
+                return
+            busy = [addr for addr, keys in ex.client.processing().items() if keys]
+            pids = ex.client.run(os.getpid, workers=busy[:1])
+            pid = next(iter(pids.values()))
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+        report = run_study(small_study(), tmp_path, ex, on_chunk=kill_a_busy_worker)
+    assert killed and report.computed == 6
+    assert_same_bits(rows(tmp_path), reference)
+
+
+def test_a_pool_worker_killed_mid_chunk_is_rescheduled(reference, tmp_path):
+    killed = []
+
+    def kill_the_workers(res: engine.ChunkResult) -> None:
+        # all of them: whichever holds a chunk is killed mid-chunk, and chunks remain queued
+        if not killed:
+            for child in psutil.Process().children():
+                child.kill()
+                killed.append(child.pid)
+    ex = LocalExecutor(2)
+    report = run_study(small_study(chunk_size=1), tmp_path, ex, on_chunk=kill_the_workers)
+    assert killed and ex.rescheduled >= 1 and report.computed == 12
+    assert_same_bits(rows(tmp_path), reference)
+
+
+def test_resume_after_a_kill_computes_only_the_missing_chunks(reference, tmp_path):
+    # 1 point per chunk: 12 chunks, so the study is still running when it is killed
+    cmd = [sys.executable, '-m', 'trident_sim.studies.sweep', *VARY, '--chunk-size', '1',
+           '--workers', '1', '--out', str(tmp_path), '--no-plots', '--quiet']
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    parts = tmp_path / engine.RESULTS
+    deadline = time.monotonic() + 120
+    while len(list(parts.glob('part-*.parquet'))) < 3:
+        assert proc.poll() is None, proc.stderr.read().decode()
+        assert time.monotonic() < deadline, 'the study wrote no chunks'
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(30)
+    have = len(list(parts.glob('part-*.parquet')))
+    assert 3 <= have < 12
+    study = engine.stored_study(tmp_path)
+    assert study.n_chunks == 12
+    with pytest.raises(engine.StudyError, match='chunks missing'):
+        engine.load_results(tmp_path)
+    report = sweep.run(study, tmp_path, workers=2, resume=True)
+    assert (report.computed, report.skipped) == (12 - have, have)
+    assert_same_bits(rows(tmp_path), reference)
+
+
+def test_resume_cli_reports_the_chunks_it_computed(tmp_path, capsys):
+    out = tmp_path / 'study'
+    assert sweep.main([*VARY, '--out', str(out), '--no-plots', '--quiet']) == 0
+    first = (out / engine.RESULTS / 'part-000001.parquet')
+    first.unlink()
+    assert sweep.main(['--resume', str(out), '--no-plots', '--quiet']) == 0
+    assert 'computed 1 chunks (2 already done)' in capsys.readouterr().out
+    assert first.is_file()
+
+
+def test_parquet_metadata_round_trips_the_study(tmp_path):
+    study = small_study()
+    run_study(study, tmp_path, LocalExecutor(1))
+    meta = pq.read_schema(tmp_path / engine.RESULTS / '_common_metadata').metadata
+    desc = json.loads(meta[engine.META_KEY])
+    assert desc['model_version'] == engine.model_version()
+    assert [a['name'] for a in desc['axes']] == ['L', 'gamma_max', 'omega_c']
+    assert desc['rtol'] == 1e-6 and desc['chunk_size'] == 2 and desc['n_points'] == 12
+    assert desc['robots']['75:1']['c_y'] == RobotParams().c_y
+    back = engine.stored_study(tmp_path)
+    assert back.same_as(study) and back.axes == study.axes
+    # an independent reader sees one partition per chunk and every row
+    data = ds.dataset(tmp_path / engine.RESULTS, format='parquet')
+    assert len(data.files) == 6 and data.count_rows() == 12
+
+
+def test_resuming_another_study_is_refused(tmp_path):
+    run_study(small_study(), tmp_path, LocalExecutor(1))
+    with pytest.raises(engine.StudyError, match='another study'):
+        run_study(small_study(chunk_size=3), tmp_path, LocalExecutor(1), resume=True)
+
+
+@pytest.mark.parametrize(('spec', 'message'), [
+    ('length=0.1:0.2:0.05', "unknown parameter 'length'"),
+    ('L=0.2:0.1:0.05', 'empty range'),
+    ('gamma_max=10:90:0', 'step 0 must be > 0'),
+    ('omega_c=500:2000:400', 'does not divide the range'),
+    ('L=18:20:1', 'L = 18 m is out of range'),
+    ('gamma_max=0.5:1.5:0.5', 'out of range'),
+    ('motor=50:1,60:1', "unknown motor preset '60:1'"),
+    ('kp=a:b:c', 'not a number'),
+    ('c_x', 'expected NAME=VALUE'),
+])
+def test_bad_vary_specs_are_named(spec, message, tmp_path, capsys):
+    with pytest.raises(SpecError, match=message):
+        parse_vary(spec)
+    assert sweep.main(['--vary', spec, '--out', str(tmp_path)]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / engine.RESULTS).exists()
+
+
+def test_vary_converts_degrees_and_lists_presets():
+    axis = parse_vary('omega_c=70:210:70')
+    assert axis.values == pytest.approx((70 * DEG, 140 * DEG, 210 * DEG))
+    assert parse_vary('motor=50:1,100:1').values == ('50:1', '100:1')
+    assert parse_vary('C_x=0.05').values == (0.05,)
