@@ -17,6 +17,8 @@
   <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- make_table runs trident_sim sweep / reads its uncertainty study -->
+  <test_depend>trident_sim</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -6,6 +6,15 @@ Run from the workspace root (one simulated jump per grid point, a few seconds)::
 
 which runs ``ros2 run trident_sim sweep`` on the grid below and converts its ``sweep.csv``;
 ``--sweep-csv PATH`` converts a sweep made by hand (it must be a full gamma_max x omega_c grid).
+
+``--spread PATH`` adds the spread of a ``ros2 run trident_sim uncertainty`` study on the same
+grid (its ``uncertainty.csv``): ``dx_std`` and ``dy_std``, the standard deviation per pulse [m]
+of the apex lateral displacement and of the net rise, arrays shaped like ``dx``/``dy``.
+``--means-from TABLE`` keeps an existing table's ``dx``/``dy`` (no sweep) and only adds the
+spread::
+
+    python -m trident_gait.tools.make_table --means-from src/trident_gait/config/\
+displacement_table.yaml --spread uncertainty_out/uncertainty.csv --out table.yaml
 """
 from __future__ import annotations
 
@@ -20,7 +29,7 @@ import tempfile
 import numpy as np
 import yaml
 
-from trident_gait.displacement import DisplacementTable
+from trident_gait.displacement import DisplacementTable, TableError, load_table
 from trident_gait.regimes import PAPER_OMEGA_E
 
 COMMAND = 'python -m trident_gait.tools.make_table --out src/trident_gait/config/' \
@@ -71,6 +80,34 @@ def table_from_sweep(path: pathlib.Path) -> DisplacementTable:
                              dy=grid_dy.round(6))
 
 
+def spread_from_uncertainty(path: pathlib.Path, table: DisplacementTable
+                            ) -> tuple[np.ndarray, np.ndarray]:
+    """Return (dx_std, dy_std) [m] on ``table``'s grid from an ``uncertainty.csv``.
+
+    :raises SweepCsvError: missing file or column, or a grid that is not ``table``'s.
+    """
+    from trident_sim.studies.uncertainty import read_summary
+
+    try:
+        s = read_summary(path)
+    except FileNotFoundError:
+        raise SweepCsvError(f'uncertainty CSV {path} not found') from None
+    except KeyError as err:
+        raise SweepCsvError(f'uncertainty CSV {path} lacks the column {err}') from None
+    shape = (table.gamma_max.size, table.omega_c.size)
+    i = np.searchsorted(table.gamma_max, s['gamma_max_rad'] - 1e-6)
+    j = np.searchsorted(table.omega_c, s['omega_c_rad_s'] - 1e-6)
+    ok = (i < shape[0]) & (j < shape[1])
+    ok[ok] &= (np.abs(table.gamma_max[i[ok]] - s['gamma_max_rad'][ok]) < 1e-6) & \
+        (np.abs(table.omega_c[j[ok]] - s['omega_c_rad_s'][ok]) < 1e-6)
+    if not ok.all() or len(ok) != shape[0] * shape[1]:
+        raise SweepCsvError(f"uncertainty CSV {path}: its design grid is not the table's "
+                            f'{shape[0]} x {shape[1]} gamma_max x omega_c grid')
+    dx_std, dy_std = np.full(shape, np.nan), np.full(shape, np.nan)
+    dx_std[i, j], dy_std[i, j] = s['dx_std_m'], s['net_dy_std_m']
+    return dx_std.round(6), dy_std.round(6)
+
+
 HEADER = """\
 # Displacement per pulse, made with trident_sim's sweep (one simulated jump from hanging rest
 # per point, drag on, slip 0). Regenerate with:
@@ -79,16 +116,26 @@ HEADER = """\
 # positive omega_c = jump left. dx [m]: head lateral displacement at the apex for positive
 # omega_c (mirrored for negative); dy [m]: net head rise of the jump.
 """
+SPREAD_HEADER = """\
+# dx_std, dy_std [m]: standard deviation per pulse of dx and dy over the uncertain parameters
+# ({source}).
+"""
 
 
-def write_table(table: DisplacementTable, out: pathlib.Path, source: str) -> None:
-    """Write ``table`` as YAML with its provenance."""
+def write_table(table: DisplacementTable, out: pathlib.Path, source: str,
+                spread: tuple[np.ndarray, np.ndarray, str] | None = None) -> None:
+    """Write ``table`` as YAML with its provenance (and ``dx_std``/``dy_std`` from ``spread``)."""
     data = {'provisional': False, 'command': COMMAND, 'source': source,
             'gamma_max': table.gamma_max.tolist(), 'omega_c': table.omega_c.tolist(),
             'dx': table.dx.tolist(), 'dy': table.dy.tolist()}
     header = HEADER.format(command=COMMAND,
                            g=', '.join(f'{math.degrees(v):.0f}' for v in table.gamma_max),
                            w=', '.join(f'{math.degrees(v):.0f}' for v in table.omega_c))
+    if spread is not None:
+        dx_std, dy_std, spread_source = spread
+        data.update(spread_source=spread_source, dx_std=dx_std.tolist(),
+                    dy_std=dy_std.tolist())
+        header += SPREAD_HEADER.format(source=spread_source)
     out.write_text(header + yaml.safe_dump(data, default_flow_style=None, sort_keys=False))
 
 
@@ -100,7 +147,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--omega-e-deg', type=float, default=math.degrees(PAPER_OMEGA_E),
                         help='extension rate [deg/s] of the sweep')
     parser.add_argument('--motor', default='75:1', help='trident_sim motor preset')
+    parser.add_argument('--spread', type=pathlib.Path,
+                        help='uncertainty.csv of trident_sim uncertainty: add dx_std/dy_std')
+    parser.add_argument('--means-from', type=pathlib.Path,
+                        help="keep this table's dx/dy (no sweep); use with --spread")
     args = parser.parse_args(argv)
+    if args.means_from is not None:
+        return _add_spread(args)
     csv_path = args.sweep_csv
     with tempfile.TemporaryDirectory() as tmp:
         if csv_path is None:
@@ -120,7 +173,34 @@ def main(argv: Sequence[str] | None = None) -> int:
         except SweepCsvError as err:
             print(f'make_table: {err}', file=sys.stderr)
             return 1
-    write_table(table, args.out, source + (f' (motor {args.motor})' if args.motor else ''))
+        spread = None
+        if args.spread is not None:
+            try:
+                spread = (*spread_from_uncertainty(args.spread, table),
+                          f'trident_sim uncertainty {args.spread}')
+            except SweepCsvError as err:
+                print(f'make_table: {err}', file=sys.stderr)
+                return 1
+    write_table(table, args.out, source + (f' (motor {args.motor})' if args.motor else ''),
+                spread)
+    print(f'wrote {args.out}', file=sys.stderr)
+    return 0
+
+
+def _add_spread(args: argparse.Namespace) -> int:
+    """Write ``--means-from``'s table with the spread of ``--spread`` added."""
+    if args.spread is None:
+        print('make_table: --means-from needs --spread', file=sys.stderr)
+        return 2
+    try:
+        table = load_table(args.means_from)
+        dx_std, dy_std = spread_from_uncertainty(args.spread, table)
+        source = yaml.safe_load(args.means_from.read_text()).get('source', str(args.means_from))
+    except (TableError, SweepCsvError) as err:
+        print(f'make_table: {err}', file=sys.stderr)
+        return 1
+    write_table(table, args.out, source, (dx_std, dy_std, f'trident_sim uncertainty '
+                                          f'{args.spread}'))
     print(f'wrote {args.out}', file=sys.stderr)
     return 0
 

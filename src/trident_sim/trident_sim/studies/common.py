@@ -2,13 +2,14 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 import math
+import pathlib
 import sys
 import time
 
 from trident_sim.params import MOTOR_PRESETS, RobotParams, load_params
-from trident_sim.studies.engine import robot_fields
+from trident_sim.studies.engine import Study, StudyError, robot_fields, stored_study
 from trident_sim.studies.space import DEG  # noqa: F401 (re-exported for the studies)
 
 
@@ -83,3 +84,19 @@ def robots_for(args: argparse.Namespace, motors: Sequence[str],
     return {motor: robot_fields(robot_params(argparse.Namespace(**{**vars(args),
                                                                    'motor': motor}), **extra))
             for motor in motors}
+
+
+def study_for(args: argparse.Namespace, kind: str,
+              build: Callable[[argparse.Namespace], Study]) -> tuple[pathlib.Path, Study]:
+    """Return (output directory, study): the one stored in ``--resume DIR``, or a new one.
+
+    :raises StudyError: if DIR holds no study or one of another kind.
+    """
+    if not args.resume:
+        return pathlib.Path(args.out), build(args)
+    out = pathlib.Path(args.resume)
+    study = stored_study(out)
+    if study.kind != kind:
+        raise StudyError(f'{out} holds a {study.kind} study, not a {kind} one')
+    print(f'{kind}: resuming {out} (its stored study; study flags ignored)')
+    return out, study

@@ -253,7 +253,7 @@ class LocalExecutor:
 
     def run(self, make: Callable[[int], Chunk], todo: list[int], done: Done) -> None:
         """Run chunks ``todo`` and hand each result to ``done`` as it completes."""
-        if self.workers == 1 or len(todo) == 1:
+        if self.workers == 1 or len(todo) <= 1:
             for i in todo:
                 done(run_chunk(make(i)))
             return

@@ -37,6 +37,7 @@ from trident_sim.studies.common import (
     add_engine_flags,
     add_robot_flags,
     robots_for,
+    study_for,
 )
 from trident_sim.studies.engine import Study, StudyError
 from trident_sim.studies.space import (
@@ -357,13 +358,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the sweep from the command line; return the exit status."""
     args = build_parser().parse_args(argv)
     try:
-        if args.resume:
-            out = pathlib.Path(args.resume)
-            study = engine.stored_study(out)
-            print(f'sweep: resuming {out} (its stored study; study flags ignored)')
-        else:
-            out = pathlib.Path(args.out)
-            study = study_from_args(args)
+        out, study = study_for(args, 'sweep', study_from_args)
         plot_axes = tuple(s.strip() for s in args.plot.split(','))
         if len(plot_axes) != 2:
             raise SpecError(f'--plot {args.plot}: expected X,Y')
