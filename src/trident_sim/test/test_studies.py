@@ -9,6 +9,7 @@ from trident_common.pulse import Pulse
 from trident_sim.model import simulate_jump
 from trident_sim.params import RobotParams
 from trident_sim.studies import jump, optimize, sweep
+from trident_sim.studies.engine import LocalExecutor
 
 DEG = math.pi / 180
 
@@ -69,3 +70,20 @@ def test_optimize_improves_on_its_start_within_bounds(capsys):
     assert np.all(np.array(d.x) >= b[:, 0]) and np.all(np.array(d.x) <= b[:, 1])
     text = optimize.table([d], {'75:1': start})
     assert '75:1' in text and 'dy [mm]' in text
+
+
+def test_optimize_restarts_run_in_parallel_with_the_same_result_as_in_sequence(capsys):
+    p = RobotParams()
+    tasks = optimize.restarts(p, ['75:1'], 'paper', 3, seed=2, max_evals=8, rtol=1e-5)
+    assert tasks[0].x0 is None and len({t.x0 for t in tasks}) == 3
+    b = optimize.bounds(p)
+    assert np.all(np.array(tasks[2].x0) >= b[:, 0]) and np.all(np.array(tasks[2].x0) <= b[:, 1])
+    one = optimize.optimize_parallel(tasks, LocalExecutor(1))
+    two = optimize.optimize_parallel(tasks, LocalExecutor(2))
+    assert one == two and [d.evaluations for d in one] == [8, 8, 8]
+    best = optimize.best_per_motor(one)
+    assert len(best) == 1 and best[0].apex_dy == max(d.apex_dy for d in one)
+    assert optimize.main(['--restarts', '2', '--max-evals', '4', '--rtol', '1e-4',
+                          '--workers', '2']) == 0
+    assert 'best of 2 searches' in capsys.readouterr().out
+    assert optimize.main(['--restarts', '0']) == 2

@@ -22,9 +22,10 @@ of a lost worker itself).
 """
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+import contextlib
 from dataclasses import dataclass, field, fields, replace
 import hashlib
 import itertools
@@ -232,7 +233,6 @@ def run_chunk(chunk: Chunk) -> ChunkResult:
 
 
 # -- executors ------------------------------------------------------------------------------
-Done = Callable[[ChunkResult], None]
 
 
 def _fork_context() -> mp.context.BaseContext:
@@ -251,23 +251,25 @@ class LocalExecutor:
     def __str__(self) -> str:
         return f'{self.workers} local process{"es" if self.workers > 1 else ""}'
 
-    def run(self, make: Callable[[int], Chunk], todo: list[int], done: Done) -> None:
-        """Run chunks ``todo`` and hand each result to ``done`` as it completes."""
+    def run(self, make: Callable[[int], object], todo: list[int], done: Callable[[object], None],
+            fn: Callable[[object], object] = run_chunk) -> None:
+        """Run ``fn(make(i))`` for every i in ``todo``; hand each result to ``done``."""
         if self.workers == 1 or len(todo) <= 1:
             for i in todo:
-                done(run_chunk(make(i)))
+                done(fn(make(i)))
             return
         pending = list(todo)
         for _ in range(self.max_breaks + 1):
             try:
-                self._pool_run(make, pending, done)
+                self._pool_run(fn, make, pending, done)
                 return
             except BrokenProcessPool:
                 self.rescheduled += len(pending)  # _pool_run removes the finished ones
         raise StudyError(f'the process pool broke {self.max_breaks + 1} times; '
                          f'{len(pending)} chunks left (resume with --resume)')
 
-    def _pool_run(self, make: Callable[[int], Chunk], pending: list[int], done: Done) -> None:
+    def _pool_run(self, fn: Callable[[object], object], make: Callable[[int], object],
+                  pending: list[int], done: Callable[[object], None]) -> None:
         workers = min(self.workers, len(pending))
         with ProcessPoolExecutor(workers, mp_context=_fork_context()) as pool:
             try:
@@ -275,7 +277,7 @@ class LocalExecutor:
                 queue = iter(list(pending))
                 running = {}
                 for i in itertools.islice(queue, 2 * workers):
-                    running[pool.submit(run_chunk, make(i))] = i
+                    running[pool.submit(fn, make(i))] = i
                 while running:
                     finished, _ = wait(running, return_when=FIRST_COMPLETED)
                     for fut in finished:
@@ -285,7 +287,7 @@ class LocalExecutor:
                         pending.remove(i)
                         nxt = next(queue, None)
                         if nxt is not None:
-                            running[pool.submit(run_chunk, make(nxt))] = nxt
+                            running[pool.submit(fn, make(nxt))] = nxt
             except KeyboardInterrupt:
                 pool.shutdown(wait=False, cancel_futures=True)
                 raise
@@ -353,13 +355,15 @@ class DaskExecutor:
             self._cluster.close()
             self._cluster = None
 
-    def run(self, make: Callable[[int], Chunk], todo: list[int], done: Done) -> None:
-        """Submit every chunk; the scheduler reruns the chunks of a lost worker."""
+    def run(self, make: Callable[[int], object], todo: list[int], done: Callable[[object], None],
+            fn: Callable[[object], object] = run_chunk) -> None:
+        """Submit ``fn(make(i))`` for every i; the scheduler reruns the tasks of a lost worker."""
         from distributed import as_completed
 
         client = self._client
-        futures = [client.submit(run_chunk, make(i), key=f'trident-chunk-{i}-{os.getpid()}',
-                                 pure=False) for i in todo]
+        tag = f'{getattr(fn, "__name__", "task")}-{os.getpid()}-{time.monotonic_ns()}'
+        futures = [client.submit(fn, make(i), key=f'trident-{tag}-{i}', pure=False)
+                   for i in todo]
         try:
             for fut in as_completed(futures):
                 done(fut.result())
@@ -370,12 +374,25 @@ class DaskExecutor:
 
 
 def executor_for(cluster: str | None, workers: int | None = None) -> LocalExecutor | DaskExecutor:
-    """Return the executor a ``--cluster`` value names (None: local processes)."""
+    """Return the executor a ``--cluster`` value names (None: local processes).
+
+    A :class:`DaskExecutor` must be entered (``with``) before use; see :func:`running`.
+    """
     if not cluster:
         return LocalExecutor(workers)
     if cluster.startswith(('tcp://', 'tls://', 'local:')) or '://' in cluster:
         return DaskExecutor(cluster)
     raise StudyError(f'--cluster {cluster!r}: expected tcp://HOST:PORT or local:N')
+
+
+@contextlib.contextmanager
+def running(executor: LocalExecutor | DaskExecutor) -> Iterator[LocalExecutor | DaskExecutor]:
+    """Enter ``executor`` if it holds a cluster connection (Dask), and close it afterwards."""
+    if isinstance(executor, DaskExecutor):
+        with executor:
+            yield executor
+    else:
+        yield executor
 
 
 # -- storage --------------------------------------------------------------------------------

@@ -4,6 +4,11 @@ Maximises the drag-free apex rise of one jump over X = [L, gamma_max, omega_C, o
 Kd] with Nelder-Mead inside bounds (MODEL.md). The link mass is kept at its built value when
 L changes (the paper does not say how mass scales); the inertia follows I = k_isf m L^2 / 12.
 The search runs in coordinates scaled to the bounds so that every component moves alike.
+
+``--restarts N`` runs N searches per motor (the paper or grid start, then N-1 Latin-hypercube
+starts drawn with ``--seed``) in parallel on the study engine's executor: local processes by
+default, or a Dask cluster with ``--cluster tcp://HOST:8786`` / ``local:N``. Each restart is
+one task (its Nelder-Mead iterations are sequential); the best per motor is reported.
 """
 from __future__ import annotations
 
@@ -19,6 +24,7 @@ from trident_common.pulse import Pulse
 from trident_sim.model import simulate_jump
 from trident_sim.params import MOTOR_PRESETS, ParamError, RobotParams
 from trident_sim.plant import SimulationError
+from trident_sim.studies import engine
 from trident_sim.studies.common import DEG, robot_params
 
 NAMES = ('L', 'gamma_max', 'omega_c', 'omega_e', 'kp', 'kd')
@@ -74,13 +80,18 @@ def grid_start(params: RobotParams, lo: np.ndarray, hi: np.ndarray, rtol: float)
 
 
 def optimize_motor(params: RobotParams, motor: str, start: str = 'paper',
-                   max_evals: int = 300, rtol: float = 1e-6) -> Design:
-    """Run Nelder-Mead for one motor preset from the paper's vector or a grid."""
+                   max_evals: int = 300, rtol: float = 1e-6,
+                   x0: np.ndarray | None = None) -> Design:
+    """Run Nelder-Mead for one motor preset from the paper's vector, a grid or ``x0`` (SI)."""
     p = params.with_motor(motor)
     b = bounds(p)
     lo, hi = b[:, 0], b[:, 1]
-    x0 = np.clip(np.array(PAPER[motor]), lo, hi) if start == 'paper' else \
-        grid_start(p, lo, hi, rtol)
+    if x0 is not None:
+        x0 = np.clip(np.asarray(x0, float), lo, hi)
+    elif start == 'paper':
+        x0 = np.clip(np.array(PAPER[motor]), lo, hi)
+    else:
+        x0 = grid_start(p, lo, hi, rtol)
     calls = [0]
 
     def cost(u: np.ndarray) -> float:
@@ -103,6 +114,61 @@ def _simplex(u0: np.ndarray, size: float = 0.1) -> np.ndarray:
         u[k] = u[k] - size if u[k] + size > 1.0 else u[k] + size
         pts.append(u)
     return np.array(pts)
+
+
+@dataclass(frozen=True)
+class Restart:
+    """One search, the unit of work sent to a worker."""
+
+    index: int
+    params: RobotParams
+    motor: str
+    start: str
+    x0: tuple[float, ...] | None  # None: the paper/grid start
+    max_evals: int
+    rtol: float
+
+
+def run_restart(task: Restart) -> tuple[int, Design]:
+    """Run one restart (pure; executed on a worker)."""
+    x0 = None if task.x0 is None else np.array(task.x0)
+    return task.index, optimize_motor(task.params, task.motor, task.start, task.max_evals,
+                                      task.rtol, x0)
+
+
+def restarts(params: RobotParams, motors: list[str], start: str, n: int, seed: int,
+             max_evals: int, rtol: float) -> list[Restart]:
+    """Return ``n`` restarts per motor: the named start, then Latin-hypercube points."""
+    from scipy.stats import qmc
+
+    tasks = []
+    for motor in motors:
+        b = bounds(params.with_motor(motor))
+        u = qmc.LatinHypercube(d=len(NAMES), seed=seed).random(max(n - 1, 0))
+        starts = [None] + [tuple(float(v) for v in b[:, 0] + row * (b[:, 1] - b[:, 0]))
+                           for row in u]
+        tasks += [Restart(len(tasks) + k, params, motor, start, x0, max_evals, rtol)
+                  for k, x0 in enumerate(starts)]
+    return tasks
+
+
+def optimize_parallel(tasks: list[Restart], executor: object) -> list[Design]:
+    """Run every restart on ``executor``; return the designs in task order."""
+    found: dict[int, Design] = {}
+
+    def done(result: tuple[int, Design]) -> None:
+        found[result[0]] = result[1]
+    executor.run(lambda i: tasks[i], list(range(len(tasks))), done, fn=run_restart)
+    return [found[t.index] for t in tasks]
+
+
+def best_per_motor(designs: list[Design]) -> list[Design]:
+    """Return the highest-rising design of each motor (ties: the earliest restart)."""
+    best: dict[str, Design] = {}
+    for d in designs:
+        if d.motor not in best or d.apex_dy > best[d.motor].apex_dy:
+            best[d.motor] = d
+    return list(best.values())
 
 
 def table(designs: list[Design], reference: dict[str, float]) -> str:
@@ -129,7 +195,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--max-evals', type=int, default=300, help='jumps per motor (default 300)')
     ap.add_argument('--rtol', type=float, default=1e-6, help='integration tolerance')
     ap.add_argument('--params', default=None, help='robot YAML (default: packaged)')
+    ap.add_argument('--restarts', type=int, default=1,
+                    help='searches per motor, run in parallel (default 1: the start only)')
+    ap.add_argument('--seed', type=int, default=1, help='seed of the restart points')
+    ap.add_argument('--workers', type=int, default=None, help='local processes (default all)')
+    ap.add_argument('--cluster', default=None, metavar='ADDRESS',
+                    help='run the restarts on Dask: tcp://HOST:8786 or local:N')
     args = ap.parse_args(argv)
+    if args.restarts < 1:
+        print(f'optimize: --restarts {args.restarts}: must be >= 1', file=sys.stderr)
+        return 2
     try:
         base = robot_params(argparse.Namespace(params=args.params, motor='75:1', kp=None,
                                                kd=None))
@@ -137,13 +212,22 @@ def main(argv: list[str] | None = None) -> int:
         print(f'optimize: {err}', file=sys.stderr)
         return 2
     motors = sorted(MOTOR_PRESETS) if args.motor == 'all' else [args.motor]
-    designs, reference = [], {}
-    for motor in motors:
-        p = base.with_motor(motor)
-        reference[motor] = apex_rise(p, np.array(PAPER[motor]), args.rtol)
-        print(f'optimising {motor} from the {args.start} start ...', flush=True)
-        designs.append(optimize_motor(base, motor, args.start, args.max_evals, args.rtol))
-    print(table(designs, reference))
+    reference = {m: apex_rise(base.with_motor(m), np.array(PAPER[m]), args.rtol)
+                 for m in motors}
+    tasks = restarts(base, motors, args.start, args.restarts, args.seed, args.max_evals,
+                     args.rtol)
+    try:
+        with engine.running(engine.executor_for(args.cluster, args.workers)) as executor:
+            print(f'optimising {", ".join(motors)}: {len(tasks)} searches from the '
+                  f'{args.start} start{" and Latin-hypercube starts" if args.restarts > 1 else ""}'
+                  f' on {executor} ...', flush=True)
+            designs = optimize_parallel(tasks, executor)
+    except engine.StudyError as err:
+        print(f'optimize: {err}', file=sys.stderr)
+        return 1
+    if args.restarts > 1:
+        print(f'best of {args.restarts} searches per motor:')
+    print(table(best_per_motor(designs), reference))
     return 0
 
 

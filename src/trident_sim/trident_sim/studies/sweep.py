@@ -263,13 +263,9 @@ def run(study: Study, out: pathlib.Path, *, cluster: str | None = None,
         progress: Callable[[int, int], None] | None = None,
         on_chunk: Callable[[engine.ChunkResult], None] | None = None) -> engine.RunReport:
     """Run ``study`` into ``out`` on the executor ``cluster`` names (None: local processes)."""
-    executor = engine.executor_for(cluster, workers)
-    if isinstance(executor, engine.DaskExecutor):
-        with executor:
-            return engine.run_study(study, out, executor, resume=resume, progress=progress,
-                                    on_chunk=on_chunk)
-    return engine.run_study(study, out, executor, resume=resume, progress=progress,
-                            on_chunk=on_chunk)
+    with engine.running(engine.executor_for(cluster, workers)) as executor:
+        return engine.run_study(study, out, executor, resume=resume, progress=progress,
+                                on_chunk=on_chunk)
 
 
 def build_parser() -> argparse.ArgumentParser:
