@@ -37,7 +37,7 @@ from baseline_sim import baseline_jump  # noqa: E402
 from trident_common.pulse import Pulse  # noqa: E402
 from trident_sim.model import simulate_jump  # noqa: E402
 from trident_sim.params import RobotParams  # noqa: E402
-from trident_sim.studies.sweep import grid, run_sweep  # noqa: E402
+from trident_sim.studies.sweep import grid, run_grid  # noqa: E402
 
 DEG = math.pi / 180
 RTOL, ATOL = 1e-6, 1e-9
@@ -83,7 +83,7 @@ def bench_sweep(p: RobotParams, per_column: int, seed: int, rounds: int = 3) -> 
     fast = None
     for r in range(rounds):
         cpu0, t0 = _cpu(), time.perf_counter()
-        fast = run_sweep(p, g, w, OMEGA_E, rtol=RTOL, atol=ATOL)
+        fast = run_grid(p, gammas, omegas, OMEGA_E, rtol=RTOL, atol=ATOL)
         fast_wall.append(time.perf_counter() - t0)
         fast_cpu.append(_cpu() - cpu0)
         peak_mb = max(peak_mb, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
@@ -97,7 +97,7 @@ def bench_sweep(p: RobotParams, per_column: int, seed: int, rounds: int = 3) -> 
                 col.append(time.perf_counter() - t1)
                 col_cpu.append(time.process_time() - c1)
                 dy, dx = (0.0, 0.0) if math.isnan(b.apex_dy) else (b.apex_dy, b.apex_dx)
-                worst = max(worst, abs(dy - fast.apex_dy[k]), abs(dx - fast.apex_dx[k]))
+                worst = max(worst, abs(dy - fast['apex_dy_m'][k]), abs(dx - fast['apex_dx_m'][k]))
             times += col
             est += n_g * statistics.mean(col)
             est_cpu += n_g * statistics.mean(col_cpu)

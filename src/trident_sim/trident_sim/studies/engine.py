@@ -427,7 +427,8 @@ class RunReport:
     skipped: int = 0
     rescheduled: int = 0
     wall_s: float = 0.0
-    compute_s: float = 0.0
+    compute_s: float = 0.0  # sum over chunks of the time spent integrating, on the workers
+    write_s: float = 0.0  # time this process spent writing part files
     chunk_s: list[float] = field(default_factory=list)
 
 
@@ -518,7 +519,9 @@ def run_study(study: Study, out: pathlib.Path, executor: LocalExecutor | DaskExe
         progress(points_done[0], study.n_points)
 
     def done(res: ChunkResult) -> None:
+        t0 = time.perf_counter()
         writer.write(res)
+        report.write_s += time.perf_counter() - t0
         report.computed += 1
         report.compute_s += res.seconds
         report.chunk_s.append(res.seconds)
@@ -534,6 +537,26 @@ def run_study(study: Study, out: pathlib.Path, executor: LocalExecutor | DaskExe
         report.wall_s = time.monotonic() - start
         report.rescheduled = executor.rescheduled
     return report
+
+
+def compute(study: Study, executor: LocalExecutor | DaskExecutor,
+            progress: Callable[[int, int], None] | None = None) -> dict[str, np.ndarray]:
+    """Run every chunk of ``study`` and return the :data:`OUTPUTS` columns in point order.
+
+    Nothing is stored (no resume): for small studies and library use.
+    """
+    n = study.n_points
+    cols: dict[str, np.ndarray] = {}
+    finished = [0]
+
+    def done(res: ChunkResult) -> None:
+        for name, values in res.columns.items():
+            cols.setdefault(name, np.empty(n, dtype=values.dtype))[res.points] = values
+        finished[0] += res.points.size
+        if progress:
+            progress(finished[0], n)
+    executor.run(study.chunk, list(range(study.n_chunks)), done)
+    return cols
 
 
 def load_results(out: pathlib.Path) -> tuple[Study, object]:

@@ -39,7 +39,7 @@ from trident_sim.studies.common import (
     robots_for,
     study_for,
 )
-from trident_sim.studies.engine import Study, StudyError
+from trident_sim.studies.engine import Study, StudyError, robot_fields
 from trident_sim.studies.space import (
     DEG,
     MOTOR,
@@ -71,6 +71,28 @@ def sweep_batch(params: RobotParams, gamma_max: np.ndarray, omega_c: np.ndarray,
                          np.full(n, float(omega_e)), np.zeros(n))
     res = engine.run_chunk(engine.Chunk(0, params, pulses, np.arange(n), drag, rtol, atol))
     return res.columns
+
+
+def grid(gammas: Sequence[float], omegas: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+    """Return flattened (gamma_max, omega_c) [rad, rad/s], gamma-major (the study's order)."""
+    g, w = np.meshgrid(np.asarray(gammas, float), np.asarray(omegas, float), indexing='ij')
+    return g.ravel(), w.ravel()
+
+
+def run_grid(params: RobotParams, gammas: Sequence[float], omegas: Sequence[float],
+             omega_e: float, *, drag: bool = True, rtol: float = 1e-6, atol: float = 1e-9,
+             workers: int | None = None, cluster: str | None = None,
+             chunk_size: int = CHUNK_SIZE) -> dict[str, np.ndarray]:
+    """Jump every (gamma_max, omega_c) of the grid [SI] with ``params``; columns in memory.
+
+    Points are in :func:`grid` order; nothing is stored (use :func:`run` for that).
+    """
+    axes = [Axis('gamma_max', tuple(float(v) for v in gammas)),
+            Axis('omega_c', tuple(float(v) for v in omegas))]
+    study = make_study({'given': robot_fields(params)}, 'given', axes, omega_e=omega_e,
+                       drag=drag, rtol=rtol, atol=atol, chunk_size=chunk_size)
+    with engine.running(engine.executor_for(cluster, workers)) as executor:
+        return engine.compute(study, executor)
 
 
 def vertical_to_lateral(cols: Mapping[str, np.ndarray]) -> np.ndarray:
