@@ -187,3 +187,46 @@ def test_vary_converts_degrees_and_lists_presets():
     assert axis.values == pytest.approx((70 * DEG, 140 * DEG, 210 * DEG))
     assert parse_vary('motor=50:1,100:1').values == ('50:1', '100:1')
     assert parse_vary('C_x=0.05').values == (0.05,)
+
+
+@pytest.fixture
+def dask_scheduler(tmp_path):
+    """A real ``dask scheduler`` and one ``dask worker`` process on localhost."""
+    info = tmp_path / 'scheduler.json'
+    procs = [subprocess.Popen([sys.executable, '-m', 'distributed.cli.dask_scheduler',
+                               '--scheduler-file', str(info), '--host', '127.0.0.1',
+                               '--port', '0', '--dashboard-address', ':0'],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        deadline = time.monotonic() + 60
+        while not (info.is_file() and info.stat().st_size):
+            assert time.monotonic() < deadline and procs[0].poll() is None
+            time.sleep(0.05)
+        procs.append(subprocess.Popen([sys.executable, '-m', 'distributed.cli.dask_worker',
+                                       '--scheduler-file', str(info), '--nworkers', '1',
+                                       '--nthreads', '1', '--no-dashboard'],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        yield json.loads(info.read_text())['address'], procs[0]
+    finally:
+        for proc in reversed(procs):
+            proc.kill()
+            proc.wait(30)
+
+
+def test_a_lost_scheduler_stops_the_study_and_resume_finishes_it(reference, tmp_path,
+                                                                  dask_scheduler):
+    address, scheduler = dask_scheduler
+    out = tmp_path / 'study'
+
+    def lose_the_scheduler(res: engine.ChunkResult) -> None:
+        if scheduler.poll() is None:
+            scheduler.kill()
+            scheduler.wait(30)
+    with pytest.raises(engine.StudyError, match='lost the Dask scheduler|cannot reach'):
+        sweep.run(small_study(chunk_size=1), out, cluster=address,
+                  on_chunk=lose_the_scheduler)
+    have = len(engine.done_chunks(out, engine.stored_study(out)))
+    assert 1 <= have < 12
+    report = sweep.run(engine.stored_study(out), out, workers=2, resume=True)
+    assert (report.computed, report.skipped) == (12 - have, have)
+    assert_same_bits(rows(out), reference)

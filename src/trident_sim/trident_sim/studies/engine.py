@@ -23,7 +23,7 @@ of a lost worker itself).
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, CancelledError, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 import contextlib
 from dataclasses import dataclass, field, fields, replace
@@ -224,7 +224,10 @@ def run_chunk(chunk: Chunk) -> ChunkResult:
     n = len(chunk.points)
     integ = BatchIntegrator(chunk.params, drag=chunk.drag, rtol=chunk.rtol, atol=chunk.atol)
     y0 = rest_state(n)
-    out = integ.run(chunk.pulses, y0)
+    try:
+        out = integ.run(chunk.pulses, y0)
+    except FloatingPointError as err:
+        raise StudyError(f'chunk {chunk.index} (points {chunk.points[0]}..): {err}') from None
     rows = summarize(chunk.params, out, y0[:, IDX['head']], chunk.params.slip)
     cols = {col: np.array([getattr(r, name) for r in rows],
                           dtype=bool if name == 'lifted_off' else float)
@@ -313,6 +316,16 @@ class DaskExecutor:
                              '"dask[distributed]")') from None
         import logging
 
+        from distributed.comm import CommClosedError
+
+        try:
+            self._connect(distributed, logging)
+        except (OSError, CommClosedError) as err:
+            self.close()
+            raise StudyError(f'cannot reach the Dask scheduler {self.address}: {err}') from None
+        return self
+
+    def _connect(self, distributed: object, logging: object) -> None:
         if self.address.startswith('local:'):
             try:
                 n = int(self.address.split(':', 1)[1])
@@ -325,18 +338,13 @@ class DaskExecutor:
                 silence_logs=logging.ERROR)
             self._client = distributed.Client(self._cluster)
         else:
-            try:
-                self._client = distributed.Client(self.address, timeout=10)
-            except OSError as err:
-                raise StudyError(f'cannot reach the Dask scheduler {self.address}: '
-                                 f'{err}') from None
+            self._client = distributed.Client(self.address, timeout=10)
         versions = set(self._client.run(model_version).values())
         if versions - {model_version()}:
             self.close()
             raise StudyError(f'the cluster workers run another model ({sorted(versions)}) '
                              f'than this client ({model_version()}): install the same '
                              f'trident_sim on them')
-        return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
@@ -364,6 +372,9 @@ class DaskExecutor:
         tag = f'{getattr(fn, "__name__", "task")}-{os.getpid()}-{time.monotonic_ns()}'
         futures = [client.submit(fn, make(i), key=f'trident-{tag}-{i}', pure=False)
                    for i in todo]
+        from distributed import KilledWorker
+        from distributed.comm import CommClosedError
+
         try:
             for fut in as_completed(futures):
                 done(fut.result())
@@ -371,6 +382,12 @@ class DaskExecutor:
         except KeyboardInterrupt:
             client.cancel(futures)
             raise
+        except KilledWorker as err:
+            raise StudyError(f'a chunk killed every worker that ran it ({err}); the chunks '
+                             f'done so far are kept: --resume') from None
+        except (OSError, CommClosedError, CancelledError) as err:
+            raise StudyError(f'lost the Dask scheduler {self.address} ({err!r}); the chunks '
+                             f'done so far are kept: --resume') from None
 
 
 def executor_for(cluster: str | None, workers: int | None = None) -> LocalExecutor | DaskExecutor:
