@@ -182,6 +182,27 @@ def test_bad_vary_specs_are_named(spec, message, tmp_path, capsys):
     assert not (tmp_path / engine.RESULTS).exists()
 
 
+def test_plot_axes_must_be_varied(tmp_path, capsys):
+    assert sweep.main([*VARY, '--plot', 'omega_c,kp', '--out', str(tmp_path)]) == 2
+    assert '--plot omega_c,kp: need two different varied numeric axes' in \
+        capsys.readouterr().err
+
+
+def test_contours_over_two_axes_fix_or_maximise_the_third(reference, tmp_path):
+    study = small_study()
+    cols = dict(reference)
+    cols['vertical_to_lateral'] = sweep.vertical_to_lateral(cols)
+    xs, ys, z, note = sweep.slice_2d(study, cols['apex_dy_m'], 'omega_c', 'L', {})
+    assert z.shape == (3, 2) and note == 'max over gamma_max'
+    grid = cols['apex_dy_m'].reshape(3, 2, 2)  # L x gamma_max x omega_c
+    assert np.array_equal(z, grid.max(axis=1))
+    xs, ys, z, note = sweep.slice_2d(study, cols['apex_dy_m'], 'L', 'gamma_max',
+                                     {'omega_c': 1400 * DEG})
+    assert np.array_equal(z, grid[:, :, 0].T) and note == 'omega_c = 1500 deg/s'
+    paths = sweep.plot_contours(study, cols, tmp_path, 'omega_c', 'L')
+    assert [p.read_bytes()[:4] for p in paths] == [b'\x89PNG'] * 4
+
+
 def test_vary_converts_degrees_and_lists_presets():
     axis = parse_vary('omega_c=70:210:70')
     assert axis.values == pytest.approx((70 * DEG, 140 * DEG, 210 * DEG))

@@ -382,6 +382,10 @@ def main(argv: list[str] | None = None) -> int:
             raise SpecError(f'--plot {args.plot}: expected X,Y')
         x, y = (canonical(n) for n in plot_axes)
         at = dict(parse_fixed(s) for s in args.plot_at)
+        numeric = [a.name for a in study.axes if a.name != MOTOR]
+        if not args.no_plots and (x not in numeric or y not in numeric or x == y):
+            raise SpecError(f'--plot {args.plot}: need two different varied numeric axes '
+                            f'(varied: {", ".join(numeric)})')
     except (ParamError, SpecError, StudyError, ValueError) as err:
         print(f'sweep: {err}', file=sys.stderr)
         return 2
