@@ -82,8 +82,9 @@ def test_a_worker_killed_on_the_dask_cluster_still_gives_identical_bits(referenc
         def kill_a_busy_worker(res: engine.ChunkResult) -> None:
             if killed:
                 return
+            # a worker that holds chunks (any worker if the scheduler shows none yet)
             busy = [addr for addr, keys in ex.client.processing().items() if keys]
-            pids = ex.client.run(os.getpid, workers=busy[:1])
+            pids = ex.client.run(os.getpid, workers=busy[:1] or None)
             pid = next(iter(pids.values()))
             os.kill(pid, signal.SIGKILL)
             killed.append(pid)
@@ -98,7 +99,10 @@ def test_a_pool_worker_killed_mid_chunk_is_rescheduled(reference, tmp_path):
     def kill_the_workers(res: engine.ChunkResult) -> None:
         # all of them: whichever holds a chunk is killed mid-chunk, and chunks remain queued
         if not killed:
-            for child in psutil.Process().children():
+            me = psutil.Process()
+            for child in me.children():
+                if child.cmdline() != me.cmdline():
+                    continue  # not a forked pool worker (e.g. multiprocessing's tracker)
                 child.kill()
                 killed.append(child.pid)
     ex = LocalExecutor(2)

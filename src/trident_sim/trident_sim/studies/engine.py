@@ -27,6 +27,7 @@ from concurrent.futures import FIRST_COMPLETED, CancelledError, ProcessPoolExecu
 from concurrent.futures.process import BrokenProcessPool
 import contextlib
 from dataclasses import dataclass, field, fields, replace
+import functools
 import hashlib
 import itertools
 import json
@@ -143,7 +144,11 @@ class Study:
         return params, values
 
     def pulses(self) -> PulseArrays:
-        """All pulses of one robot, in point order (first pulse axis slowest)."""
+        """All pulses of one robot, in point order (first pulse axis slowest); cached."""
+        return self._pulse_grid
+
+    @functools.cached_property
+    def _pulse_grid(self) -> PulseArrays:
         grid = np.meshgrid(*[np.asarray(a.values, float) for a in self.pulse_axes],
                            indexing='ij')
         varied = {a.name: g.ravel() for a, g in zip(self.pulse_axes, grid, strict=True)}
@@ -601,7 +606,12 @@ def columns(table: object) -> dict[str, np.ndarray]:
             for name in table.column_names}
 
 
-def robot_fields(params: RobotParams) -> dict[str, float]:
-    """Return a RobotParams as the plain mapping a :class:`Study` stores."""
-    return {f.name: float(getattr(params, f.name)) for f in fields(params)}
+def robot_fields(params: RobotParams) -> dict[str, float | bool | str]:
+    """Return a RobotParams as the plain (JSON-able) mapping a :class:`Study` stores."""
+    return {f.name: _plain(getattr(params, f.name)) for f in fields(params)}
+
+
+def _plain(value: object) -> float | bool | str:
+    # numbers become floats so that 1 and 1.0 describe the same study; flags and names stay
+    return value if isinstance(value, (bool, str)) else float(value)
 
