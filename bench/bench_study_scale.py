@@ -109,19 +109,25 @@ def main() -> int:
                              chunk_size=args.chunk_size)
     print(f'== study: {sweep.describe(study)}; {cores} cores, {args.rounds} rounds '
           f'interleaved (the machine is shared), medians')
-    local, rounds = LocalExecutor(), []
-    t0 = time.perf_counter()
-    with DaskExecutor('local:2') as dask, tempfile.TemporaryDirectory() as tmp:
-        startup = time.perf_counter() - t0
+    # The LocalCluster lives only for its own run, so that its processes and the client's
+    # scheduler thread do not share the cores with the other two paths.
+    local, rounds, startups = LocalExecutor(), [], []
+    with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.rounds):
             out_l, out_d = pathlib.Path(tmp) / f'local{r}', pathlib.Path(tmp) / f'dask{r}'
             rep_local = run_study(study, out_l, local)
-            rep_dask = run_study(study, out_d, dask)
+            t0 = time.perf_counter()
+            with DaskExecutor('local:2') as dask:
+                startups.append(time.perf_counter() - t0)
+                rep_dask = run_study(study, out_d, dask)
+                if r == args.rounds - 1:
+                    rt_dask = task_round_trip(dask)
             t_base, dy_base = baseline(study, cores)
             rounds.append((rep_local, rep_dask, t_base))
         results = {'local': engine.columns(engine.load_results(out_l)[1]),
                    'dask': engine.columns(engine.load_results(out_d)[1])}
-        rt_local, rt_dask = task_round_trip(local), task_round_trip(dask)
+        rt_local = task_round_trip(local)
+    startup = statistics.median(startups)
 
     def med(f: object) -> float:
         return statistics.median(f(x) for x in rounds)

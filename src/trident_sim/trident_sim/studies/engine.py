@@ -266,36 +266,42 @@ class LocalExecutor:
             for i in todo:
                 done(fn(make(i)))
             return
-        pending = list(todo)
+        finished: set[int] = set()
         for _ in range(self.max_breaks + 1):
+            pending = [i for i in todo if i not in finished]
+            if not pending:
+                return
             try:
-                self._pool_run(fn, make, pending, done)
+                self._pool_run(fn, make, pending, finished, done)
                 return
             except BrokenProcessPool:
-                self.rescheduled += len(pending)  # _pool_run removes the finished ones
+                continue  # a worker died: a new pool takes the chunks not finished
+        left = len(todo) - len(finished)
         raise StudyError(f'the process pool broke {self.max_breaks + 1} times; '
-                         f'{len(pending)} chunks left (resume with --resume)')
+                         f'{left} chunks left (resume with --resume)')
 
     def _pool_run(self, fn: Callable[[object], object], make: Callable[[int], object],
-                  pending: list[int], done: Callable[[object], None]) -> None:
+                  pending: list[int], finished: set[int], done: Callable[[object], None]
+                  ) -> None:
         workers = min(self.workers, len(pending))
         with ProcessPoolExecutor(workers, mp_context=_fork_context()) as pool:
+            # At most 2 chunks per worker are queued: a broken pool then loses little.
+            queue = iter(pending)
+            running = {pool.submit(fn, make(i)): i for i in itertools.islice(queue, 2 * workers)}
             try:
-                # Keep at most 2 chunks per worker queued: a broken pool then loses little.
-                queue = iter(list(pending))
-                running = {}
-                for i in itertools.islice(queue, 2 * workers):
-                    running[pool.submit(fn, make(i))] = i
                 while running:
-                    finished, _ = wait(running, return_when=FIRST_COMPLETED)
-                    for fut in finished:
+                    ready, _ = wait(running, return_when=FIRST_COMPLETED)
+                    for fut in ready:
                         res = fut.result()  # BrokenProcessPool propagates to run()
                         i = running.pop(fut)
                         done(res)
-                        pending.remove(i)
+                        finished.add(i)
                         nxt = next(queue, None)
                         if nxt is not None:
                             running[pool.submit(fn, make(nxt))] = nxt
+            except BrokenProcessPool:
+                self.rescheduled += len(running)  # the chunks that were on the dead pool
+                raise
             except KeyboardInterrupt:
                 pool.shutdown(wait=False, cancel_futures=True)
                 raise
