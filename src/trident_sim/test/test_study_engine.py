@@ -212,6 +212,7 @@ def test_vary_converts_degrees_and_lists_presets():
     assert axis.values == pytest.approx((70 * DEG, 140 * DEG, 210 * DEG))
     assert parse_vary('motor=50:1,100:1').values == ('50:1', '100:1')
     assert parse_vary('C_x=0.05').values == (0.05,)
+    assert parse_vary('ω_C=100').name == 'omega_c' and parse_vary('Kp=1:2:1').name == 'kp'
 
 
 @pytest.fixture

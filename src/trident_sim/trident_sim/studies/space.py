@@ -75,7 +75,8 @@ MOTOR = 'motor'
 # Spellings of the paper and the issue tracker accepted for the field names.
 ALIASES = {'gamma': 'gamma_max', 'gammamax': 'gamma_max', 'omegac': 'omega_c',
            'omegae': 'omega_e', 'cx': 'c_x', 'cy': 'c_y', 'mass': 'm', 'rest_time': 'rest',
-           'kisf': 'k_isf'}
+           'kisf': 'k_isf', 'γmax': 'gamma_max', 'γ': 'gamma_max', 'ωc': 'omega_c',
+           'ωe': 'omega_e'}
 
 
 def canonical(name: str) -> str:
