@@ -26,6 +26,8 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-pytest-rerunfailures</test_depend>
+  <!-- make_table runs trident_sim sweep / reads its uncertainty study -->
+  <test_depend>trident_sim</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
