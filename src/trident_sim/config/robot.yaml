@@ -16,6 +16,10 @@ robot:
   v_eps: 1.0e-4       # [m/s] drag regularisation tanh(v/v_eps), MODEL.md
   slip: 0.0           # [m] slip at re-attachment; 0 for single jumps (robot ~5 mm), MODEL.md
   joint_limit: 1.5707963267948966   # [rad] +-90 deg hardware joint range, MODEL.md
+  joint_stop: spring_damper   # stop at +-joint_limit; 'none' = no stop, docs/joint_stops_and_slip.md
+  stop_stiffness: 100.0       # [N*m/rad] ~1 deg deep at impact, docs/joint_stops_and_slip.md
+  stop_damping: 0.1           # [N*m*s/rad] restitution ~0.45, docs/joint_stops_and_slip.md
+  slip_min_rise: 1.0e-3       # [m] hops rising less keep the spines engaged (no slip), same doc
 
 # Motor presets (Pololu HP micro metal gearmotors at 6 V), applied by load_params(motor=...).
 # k_t is joint side: tau_stall / stall current, stall current 1.6 A (Pololu HP 6 V datasheet).

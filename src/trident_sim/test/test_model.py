@@ -47,9 +47,10 @@ def test_energy_is_conserved_in_flight_without_drag_or_torque():
 
 
 def test_energy_gained_equals_motor_work_through_stance_and_flight():
-    r = simulate_jump(P, VERTICAL, drag=False, rtol=1e-11, atol=1e-13)
+    free = replace(P, joint_stop='none')  # the stops store and dissipate energy (test_stops.py)
+    r = simulate_jump(free, VERTICAL, drag=False, rtol=1e-11, atol=1e-13)
     assert r.lifted_off and np.any(r.flight) and np.any(~r.flight)
-    e = r.series.energy(P)
+    e = r.series.energy(free)
     assert r.work[-1, 0] == r.work_signed > 0.1
     # At every sample, in both phases, the energy gained is the motor work done so far.
     assert e - e[0] == pytest.approx(r.work[:, 0], abs=1e-9)

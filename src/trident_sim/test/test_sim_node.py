@@ -108,6 +108,17 @@ def test_disabled_rejects_then_enabled_pulses_run_in_order_and_robot_climbs(
     rise = (last - first) @ np.array([0.0, math.sin(20 * DEG), math.cos(20 * DEG)])
     assert rise > 0.08, (first, last)  # two vertical pulses, ~7 cm each before 5 mm slip
 
+    def stop_contacts(d):
+        values = {kv.key: kv.value for kv in d.status[0].values}
+        return int(values.get('joint_stop_contacts', 0)), values
+
+    # The vertical pulses drive joint 2 into its stop in flight; /diagnostics reports it.
+    assert spin(executor, lambda: client.diags and stop_contacts(client.diags[-1])[0] >= 2,
+                5.0), [stop_contacts(d)[1] for d in client.diags[-1:]]
+    values = stop_contacts(client.diags[-1])[1]
+    assert values['joint_stop'] == 'spring_damper'
+    assert 0.0 < float(values['joint_stop_max_penetration_rad']) < 2 * DEG
+
 
 def test_estop_aborts_queue_latches_and_enable_clears_it(processes, client, executor, spin):
     from std_srvs.srv import SetBool, Trigger

@@ -84,11 +84,8 @@ class SimBackend:
 
     def set_params(self, params: RobotParams) -> None:
         """Swap parameters (gains, slip, ...) keeping the state."""
-        state = self.plant.state
-        events = self.plant.events
         self.params = params
-        self.plant = HybridPlant(params, state, drag=self.drag)
-        self.plant.events = events
+        self.plant = self.plant.with_params(params)
 
     def __len__(self) -> int:
         return len(self.queue) + (self.current is not None)

@@ -16,7 +16,14 @@ Events and the choices MODEL.md leaves open:
   Fy_1 <= 0.
 * Apex: the head's vertical velocity falling through 0, located on the dense output.
 * Re-attachment (``mode='climb'``): plastic impact at the head (impulse at the head only), then
-  the slip applied as a rigid translation down the wall with the velocities kept.
+  the slip applied as a rigid translation down the wall with the velocities kept, but only
+  after a flight whose head rose more than ``params.slip_min_rise`` (one slip per landing;
+  docs/joint_stops_and_slip.md).
+* Joint stops (docs/joint_stops_and_slip.md): a passive torque added to the motor torque in the
+  equations of motion of both phases (not in the motor work). Its onset is not an event: the
+  step controller shortens the steps where the stop's damping switches in. The deepest
+  penetration and the contact time are taken from the accepted steps' end points (trapezoid
+  on the in-contact indicator), also with ``joint_stop: none``, where nothing pushes back.
 * State layout (declared once, :data:`IDX`): head x, y; theta 1..3; head vx, vy;
   theta_dot 1..3; signed and positive motor work. The work integrals are part of the error
   norm, as they are for the ``solve_ivp`` baseline.
@@ -34,6 +41,7 @@ from trident_sim.controller import clip_envelope_array, pd_pair
 from trident_sim.dynamics import ReducedChain
 from trident_sim.params import RobotParams
 from trident_sim.plant import FloatChain
+from trident_sim.stops import penetration, stop_torque, stop_torque_array
 
 NY = 12
 IDX = {'head': slice(0, 2), 'theta': slice(2, 5), 'head_vel': slice(5, 7),
@@ -105,6 +113,8 @@ class BatchOutcome:
     events: list[list[tuple[float, str]]]
     traces: list[Trace] | None
     n_steps: np.ndarray
+    stop_depth: np.ndarray  # (N,) deepest joint penetration beyond the limit [rad]
+    stop_time: np.ndarray  # (N,) time with a joint beyond the limit [s]
 
 
 def rest_state(n: int, theta: np.ndarray | None = None,
@@ -158,7 +168,8 @@ class BatchIntegrator:
             return self._rhs_floats(t, y, ctx)
         tau, gd = self.torques(t, y, ctx)
         hv = np.where(ctx.flight[:, None], y[:, 5:7], 0.0)
-        tdd, hacc, f1, _ = self.chain.solve(y[:, 2:5], y[:, 7:10], hv, tau, ctx.flight)
+        tdd, hacc, f1, _ = self.chain.solve(y[:, 2:5], y[:, 7:10], hv,
+                                            self.with_stops(tau, y, gd), ctx.flight)
         power = tau * gd
         ydot = np.empty_like(y)
         ydot[:, 0:2] = hv
@@ -169,10 +180,18 @@ class BatchIntegrator:
         ydot[:, 11] = np.maximum(power[:, 0], 0.0) + np.maximum(power[:, 1], 0.0)
         return ydot, f1[:, 1], tau
 
+    def with_stops(self, tau: np.ndarray, y: np.ndarray, gd: np.ndarray) -> np.ndarray:
+        """Return motor plus joint-stop torques (N, 2); ``tau`` itself without stops."""
+        if not self.params.stops:
+            return tau
+        g = y[:, 3:5] - y[:, 2:4]
+        return tau + stop_torque_array(g, gd, self.params)
+
     def _rhs_floats(self, t: np.ndarray, y: np.ndarray, ctx: Context
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`rhs` point by point in pure floats: cheaper than numpy calls for few points."""
         p, fc = self.params, self.float_chain
+        stops = p.stops
         rows, fys, taus = [], [], []
         for tk, yk, seg, fl, gm, wcp, we, t1 in zip(t.tolist(), y.tolist(), *ctx.as_lists(),
                                                     strict=True):
@@ -186,7 +205,12 @@ class BatchIntegrator:
             gd1, gd2 = yk[8] - yk[7], yk[9] - yk[8]
             ta, tb = pd_pair(gc, wc, yk[3] - yk[2], yk[4] - yk[3], gd1, gd2, p)
             hv = yk[5:7] if fl else [0.0, 0.0]
-            tdd, hacc, f1y = fc.accel(yk[2:5], yk[7:10], hv, ta, tb, 0.0, fl)
+            if stops:
+                sa = ta + stop_torque(yk[3] - yk[2], gd1, p)
+                sb = tb + stop_torque(yk[4] - yk[3], gd2, p)
+                tdd, hacc, f1y = fc.accel(yk[2:5], yk[7:10], hv, sa, sb, 0.0, fl)
+            else:
+                tdd, hacc, f1y = fc.accel(yk[2:5], yk[7:10], hv, ta, tb, 0.0, fl)
             pa, pb = ta * gd1, tb * gd2
             rows.append(hv + yk[7:10] + hacc + tdd + [pa + pb, max(pa, 0.0) + max(pb, 0.0)])
             fys.append(f1y)
@@ -195,10 +219,11 @@ class BatchIntegrator:
 
     def forces(self, t: np.ndarray, y: np.ndarray, ctx: Context
                ) -> tuple[np.ndarray, np.ndarray]:
-        """Return joint forces F_1..F_3 (N, 3, 2) [N] and torques (N, 2) [N*m]."""
-        tau, _ = self.torques(t, y, ctx)
+        """Return joint forces F_1..F_3 (N, 3, 2) [N] and motor torques (N, 2) [N*m]."""
+        tau, gd = self.torques(t, y, ctx)
         hv = np.where(ctx.flight[:, None], y[:, 5:7], 0.0)
-        tdd, _, _, parts = self.chain.solve(y[:, 2:5], y[:, 7:10], hv, tau, ctx.flight)
+        tdd, _, _, parts = self.chain.solve(y[:, 2:5], y[:, 7:10], hv,
+                                            self.with_stops(tau, y, gd), ctx.flight)
         return self.chain.joint_forces(tdd, parts), tau
 
     # -- main loop --------------------------------------------------------------------------
@@ -227,13 +252,15 @@ class BatchIntegrator:
         else:
             raise FloatingPointError(f'no convergence after {max_iter} steps')
         return BatchOutcome(run.t, run.y, run.flight, run.liftoff, run.apex_t, run.apex_y,
-                            run.timed_out, run.events, run.traces, run.n_steps)
+                            run.timed_out, run.events, run.traces, run.n_steps,
+                            run.stop_depth, run.stop_time)
 
-    def attach(self, idx: np.ndarray, y: np.ndarray, flight: np.ndarray) -> None:
-        """Plastic impact at the head, then the slip down the wall."""
+    def attach(self, idx: np.ndarray, y: np.ndarray, flight: np.ndarray,
+               rise: np.ndarray) -> None:
+        """Plastic impact at the head, then the slip if the flight rose ``rise`` [m] enough."""
         y[idx, 7:10] = self.chain.impact(y[idx, 2:5], y[idx, 7:10], y[idx, 5:7])
         y[idx, 5:7] = 0.0
-        y[idx, 1] -= self.params.slip
+        y[idx, 1] -= np.where(slips(rise, self.params), self.params.slip, 0.0)
         flight[idx] = False
 
     @staticmethod
@@ -328,6 +355,9 @@ class _Run:
         self.done = np.zeros(n, bool)
         self.timed_out = np.zeros(n, bool)
         self.n_steps = np.zeros(n, int)
+        self.lift_y = np.full(n, np.nan)  # head y at the latest lift-off [m]
+        self.stop_depth = penetration(self.joint_angles(self.y), integ.params).max(axis=1)
+        self.stop_time = np.zeros(n)
         self.rejected = np.zeros(n, bool)
         self.f = np.zeros((n, NY))
         self.fy = np.zeros(n)
@@ -339,6 +369,10 @@ class _Run:
         if self.traces is not None:
             self.record(every)
         self.h = integ.initial_step(self.t, self.y, self.f, self.context(every), self.t_max)
+
+    @staticmethod
+    def joint_angles(y: np.ndarray) -> np.ndarray:
+        return y[:, 3:5] - y[:, 2:4]
 
     def context(self, idx: np.ndarray, flight: np.ndarray | None = None) -> Context:
         fl = self.flight[idx] if flight is None else flight
@@ -373,6 +407,7 @@ class _Run:
         self.y[idx, 5:7] = 0.0
         first = idx[np.isnan(self.liftoff[idx])]
         self.liftoff[first] = self.t[first]
+        self.lift_y[idx] = self.y[idx, 1]
         for k in idx:
             self.events[k].append((float(self.t[k]), 'liftoff'))
         self.refresh(idx)
@@ -454,6 +489,7 @@ class _Run:
             t_end[m[up]], y_end[m[up]] = tc[up], yc[up]
             cut[m[up]] = True
             lift[m[up]] = True
+        self.track_stops(acc, t_end - t0, y0, y_end)
         self.t[acc], self.y[acc] = t_end, y_end
         self.f[acc], self.fy[acc] = K[6], fy1
         if np.any(cut):
@@ -478,6 +514,15 @@ class _Run:
         self.timed_out[out] = True
         self.done[out] = True
 
+    def track_stops(self, acc: np.ndarray, h: np.ndarray, y0: np.ndarray,
+                    y1: np.ndarray) -> None:
+        """Update the deepest stop penetration and the contact time over accepted steps."""
+        p = self.integ.params
+        d0 = penetration(self.joint_angles(y0), p).max(axis=1)
+        d1 = penetration(self.joint_angles(y1), p).max(axis=1)
+        self.stop_depth[acc] = np.maximum(self.stop_depth[acc], d1)
+        self.stop_time[acc] += 0.5 * h * ((d0 > 0.0).astype(float) + (d1 > 0.0))
+
     def reach_apex(self, idx: np.ndarray) -> None:
         first = idx[np.isnan(self.apex_t[idx])]
         self.apex_t[first] = self.t[first]
@@ -487,7 +532,7 @@ class _Run:
         if self.mode == 'apex':
             self.done[idx] = True
             return
-        self.integ.attach(idx, self.y, self.flight)
+        self.integ.attach(idx, self.y, self.flight, self.y[idx, 1] - self.lift_y[idx])
         for k in idx:
             self.events[k].append((float(self.t[k]), 'attach'))
         self.refresh(idx)
@@ -513,6 +558,14 @@ class _Run:
             tr.flight.append(bool(self.flight[k]))
 
 
+def slips(rise: np.ndarray | float, params: RobotParams) -> np.ndarray | bool:
+    """Whether a landing after a flight that rose ``rise`` [m] re-engages the spines (slips).
+
+    docs/joint_stops_and_slip.md: hops below ``slip_min_rise`` leave the spines in the carpet.
+    A flight of unknown rise (e.g. started in flight) counts as a landing.
+    """
+    rise = np.asarray(rise, float)
+    return ~(rise <= params.slip_min_rise) | (params.slip_min_rise == 0.0)
 
 
 def _take(p: PulseArrays, idx: np.ndarray) -> PulseArrays:

@@ -13,7 +13,11 @@ Choices left open by MODEL.md:
   resistance inf.
 * Efficiency uses g (not g cos alpha), as MODEL.md writes it: ``eta = 3 m g dy_apex / W``
   with W the signed motor work from pulse start to the apex; NaN when W <= 0.
-* ``net_dy`` is the head rise after re-attachment and slip (single jump: apex rise - slip).
+* ``net_dy`` is the head rise after re-attachment and slip (single jump: apex rise - slip,
+  where the slip is charged only if the apex rise exceeds ``slip_min_rise``).
+* ``stop_penetration`` / ``stop_contact_time``: deepest excursion of a joint beyond the
+  joint limit and the time spent there, from pulse start to the jump's end (apex for a single
+  jump); also reported with ``joint_stop: none``, where it is the overshoot nothing stops.
 """
 from __future__ import annotations
 
@@ -33,6 +37,7 @@ from trident_sim.integrator import (
     Context,
     PulseArrays,
     rest_state,
+    slips,
 )
 from trident_sim.params import ParamError, RobotParams
 from trident_sim.plant import SimulationError
@@ -56,6 +61,8 @@ class JumpSummary:
     work_positive: float  # [J] the same counting only positive joint power
     efficiency: float  # [-] 3 m g apex_dy / work_signed
     specific_resistance: float  # [-] 1 / efficiency
+    stop_penetration: float = 0.0  # [rad] deepest joint excursion beyond the joint limit
+    stop_contact_time: float = 0.0  # [s] time with a joint beyond the joint limit
 
 
 @dataclass
@@ -162,22 +169,25 @@ def summarize(params: RobotParams, out: BatchOutcome, head0: np.ndarray,
     result = []
     for k in range(len(out.t)):
         work = out.y[k, IDX['work']]
+        stop = {'stop_penetration': float(out.stop_depth[k]),
+                'stop_contact_time': float(out.stop_time[k])}
         if math.isnan(out.liftoff_time[k]):
             result.append(JumpSummary(False, math.nan, math.nan, 0.0, 0.0, 0.0, float(work[0]),
-                                      float(work[1]), 0.0, math.inf))
+                                      float(work[1]), 0.0, math.inf, **stop))
             continue
         if math.isnan(out.apex_time[k]):  # still rising at t_max: no apex figures
             result.append(JumpSummary(True, float(out.liftoff_time[k]), math.nan, math.nan,
                                       math.nan, math.nan, float(work[0]), float(work[1]),
-                                      math.nan, math.nan))
+                                      math.nan, math.nan, **stop))
             continue
         ya = out.apex_y[k]
         dy = float(ya[1] - head0[k, 1])
         ws, wp = float(ya[10]), float(ya[11])
         eta = params.total_mass * params.g * dy / ws if ws > 0.0 else math.nan
+        charged = slip if slips(dy, params) else 0.0
         result.append(JumpSummary(True, float(out.liftoff_time[k]), float(out.apex_time[k]), dy,
-                                  float(ya[0] - head0[k, 0]), dy - slip, ws, wp, eta,
-                                  1.0 / eta if eta else math.inf))
+                                  float(ya[0] - head0[k, 0]), dy - charged, ws, wp, eta,
+                                  1.0 / eta if eta else math.inf, **stop))
     return result
 
 

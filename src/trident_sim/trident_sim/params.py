@@ -13,6 +13,7 @@ from trident_common.pulse import JOINT_LIMIT, MOTOR_SPEC_VOLTAGE, NO_LOAD_SPEED_
 
 CONFIG_NAME = 'robot.yaml'
 _RPM = 2.0 * math.pi / 60.0  # [rad/s per RPM]
+JOINT_STOP_MODELS = ('spring_damper', 'none')
 
 
 class ParamError(ValueError):
@@ -63,10 +64,23 @@ class RobotParams:
     slip: float = 0.0  # [m] slip down the wall at re-attachment (robot ~0.005), MODEL.md
     joint_limit: float = JOINT_LIMIT  # [rad] +-90 deg hardware range, MODEL.md
     k_t: float = _DEFAULT_MOTOR.k_t  # [N*m/A] joint-side torque constant (75:1)
+    # Joint stops at +-joint_limit (docs/joint_stops_and_slip.md): 'spring_damper' or 'none'
+    # ('none' reproduces the model without stops bit for bit).
+    joint_stop: str = 'spring_damper'
+    stop_stiffness: float = 100.0  # [N*m/rad] ~1 deg deep; docs/joint_stops_and_slip.md
+    stop_damping: float = 0.1  # [N*m*s/rad] restitution ~0.45; docs/joint_stops_and_slip.md
+    # A re-attachment charges the slip only after a flight whose head rose more than this
+    # (spines leave the carpet pile); docs/joint_stops_and_slip.md. 0 = every re-attachment.
+    slip_min_rise: float = 1.0e-3  # [m]
 
     def __post_init__(self) -> None:
+        if self.joint_stop not in JOINT_STOP_MODELS:
+            raise ParamError(f'joint_stop = {self.joint_stop!r}: must be one of '
+                             f'{", ".join(JOINT_STOP_MODELS)}')
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == 'joint_stop':
+                continue
             if not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ParamError(f'{f.name} = {value!r}: must be a finite number')
         positive = ('L', 'm', 'k_isf', 'g', 'v_supply', 'v_motor', 'omega_nl', 'tau_stall',
@@ -74,13 +88,19 @@ class RobotParams:
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise ParamError(f'{name} = {getattr(self, name)!r}: must be > 0')
-        for name in ('c_x', 'c_y', 'kp', 'kd', 'slip'):
+        for name in ('c_x', 'c_y', 'kp', 'kd', 'slip', 'stop_stiffness', 'stop_damping',
+                     'slip_min_rise'):
             if getattr(self, name) < 0.0:
                 raise ParamError(f'{name} = {getattr(self, name)!r}: must be >= 0')
         if not 0.0 <= self.alpha < math.pi / 2:
             raise ParamError(f'alpha = {self.alpha!r} rad: wall tilt must be in [0, pi/2)')
         if self.joint_limit > math.pi:
             raise ParamError(f'joint_limit = {self.joint_limit!r} rad: must be <= pi')
+
+    @property
+    def stops(self) -> bool:
+        """Whether the joint stops act (``joint_stop`` is not 'none')."""
+        return self.joint_stop != 'none'
 
     @property
     def inertia(self) -> float:
@@ -165,7 +185,7 @@ def load_params(path: str | None = None, motor: str = '75:1', **overrides: float
         values.update(omega_nl=preset.omega_nl, tau_stall=preset.tau_stall, k_t=preset.k_t)
     values.update(overrides)
     try:
-        return RobotParams(**{k: float(v) if isinstance(v, int) else v
-                              for k, v in values.items()})
+        return RobotParams(**{k: float(v) if isinstance(v, int) and not isinstance(v, bool)
+                              else v for k, v in values.items()})
     except TypeError as exc:
         raise ParamError(str(exc)) from None

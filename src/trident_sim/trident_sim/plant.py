@@ -17,7 +17,11 @@ Choices left open by MODEL.md and made here:
   velocity; the state is interpolated to it, the plastic impact applied, the slip applied as a
   rigid translation down the wall (velocities unchanged), and the rest of the substep is
   integrated in stance without a new lift-off test (prevents a zero-length hop loop).
-* No joint-limit stop is modelled; the PD loop and the pulse limits keep joints in range.
+* Joint stops (docs/joint_stops_and_slip.md): the stop torque of :mod:`trident_sim.stops` is
+  evaluated at the start of every substep from the current joint state and added to the held
+  motor torque, in stance and in flight. :class:`StopStats` counts contacts, the deepest
+  penetration and the contact time.
+* Slip only after a flight whose head rose more than ``slip_min_rise`` (one slip per landing).
 """
 from __future__ import annotations
 
@@ -27,10 +31,34 @@ import math
 import numpy as np
 
 from trident_sim.params import RobotParams
+from trident_sim.stops import stop_torque
 
 MAX_SUBSTEP = 0.5e-3  # [s] accuracy/speed balance: <1 mm apex error vs the model (tests)
 MAX_RATE = 1e4  # [rad/s] link rates beyond this are a blow-up
 MAX_SPEED = 1e3  # [m/s] head speeds beyond this are a blow-up
+
+
+@dataclass
+class StopStats:
+    """Contact with the joint stops since the plant was made (or :meth:`reset`)."""
+
+    contacts: int = 0  # entries of a joint into its stop
+    max_penetration: float = 0.0  # [rad] deepest excursion beyond the joint limit
+    contact_time: float = 0.0  # [s] time with a joint beyond the limit (substep resolution)
+    in_contact: bool = False
+
+    def update(self, gamma1: float, gamma2: float, limit: float, h: float) -> None:
+        """Account one substep of length ``h`` [s] ending at joint angles gamma1, gamma2."""
+        depth = max(abs(gamma1), abs(gamma2)) - limit
+        if depth > 0.0:
+            if not self.in_contact:
+                self.contacts += 1
+            self.in_contact = True
+            self.contact_time += h
+            if depth > self.max_penetration:
+                self.max_penetration = depth
+        else:
+            self.in_contact = False
 
 
 class SimulationError(RuntimeError):
@@ -212,7 +240,15 @@ class HybridPlant:
         self.max_substep = max_substep
         self.chain = FloatChain(params, drag)
         self.events: list[tuple[float, str]] = []
+        self.stop_stats = StopStats()
+        self._lift_y = math.nan  # head y at the latest lift-off [m]
         self.set_state(state if state is not None else PlantState())
+
+    def with_params(self, params: RobotParams) -> HybridPlant:
+        """Return a plant with ``params`` that carries on this one's state, events and stats."""
+        plant = HybridPlant(params, self.state, self.max_substep, self.chain.drag)
+        plant.events, plant.stop_stats, plant._lift_y = self.events, self.stop_stats, self._lift_y
+        return plant
 
     def set_state(self, state: PlantState) -> None:
         """Replace the plant state (e.g. a new starting pose)."""
@@ -297,11 +333,26 @@ class HybridPlant:
                ) -> tuple[list[float], list[float], float]:
         return self.chain.accel(self._th, self._td, self._hv, t1, t2, h, flight)
 
+    def _with_stops(self, t1: float, t2: float) -> tuple[float, float]:
+        """Add the joint-stop torques at the current state to the motor torques."""
+        p = self.params
+        if not p.stops:
+            return t1, t2
+        th, td = self._th, self._td
+        return (t1 + stop_torque(th[1] - th[0], td[1] - td[0], p),
+                t2 + stop_torque(th[2] - th[1], td[2] - td[1], p))
+
+    def _track_stops(self, h: float) -> None:
+        th = self._th
+        self.stop_stats.update(th[1] - th[0], th[2] - th[1], self.params.joint_limit, h)
+
     def _stance_substep(self, t1: float, t2: float, h: float, allow_liftoff: bool) -> None:
-        tdd, _, f1y = self._accel(t1, t2, h, False)
-        if allow_liftoff and f1y <= 0.0 and self._accel(t1, t2, h, True)[1][1] > 0.0:
+        s1, s2 = self._with_stops(t1, t2)
+        tdd, _, f1y = self._accel(s1, s2, h, False)
+        if allow_liftoff and f1y <= 0.0 and self._accel(s1, s2, h, True)[1][1] > 0.0:
             self._flight = True
             self._hv = [0.0, 0.0]
+            self._lift_y = self._hp[1]
             self.events.append((self._t, 'liftoff'))
             self._flight_substep(t1, t2, h)
             return
@@ -309,9 +360,10 @@ class HybridPlant:
             self._td[j] += h * tdd[j]
             self._th[j] += h * self._td[j]
         self._t += h
+        self._track_stops(h)
 
     def _flight_substep(self, t1: float, t2: float, h: float) -> None:
-        tdd, hacc, _ = self._accel(t1, t2, h, True)
+        tdd, hacc, _ = self._accel(*self._with_stops(t1, t2), h, True)
         old = (self._th[:], self._td[:], self._hp[:], self._hv[:])
         vy0 = self._hv[1]
         for j in range(3):
@@ -323,21 +375,26 @@ class HybridPlant:
         vy1 = self._hv[1]
         if vy1 > 0.0:
             self._t += h
+            self._track_stops(h)
             return
         f = vy0 / (vy0 - vy1) if vy0 > 0.0 else 0.0
         for now, before in zip((self._th, self._td, self._hp, self._hv), old, strict=True):
             for j in range(len(now)):
                 now[j] = before[j] + f * (now[j] - before[j])
         self._t += f * h
+        self._track_stops(f * h)
         self.events.append((self._t, 'apex'))
         self._attach()
         if (1.0 - f) * h > 1e-12:
             self._stance_substep(t1, t2, (1.0 - f) * h, False)
 
     def _attach(self) -> None:
-        """Plastic impact stopping the head, then the slip down the wall."""
+        """Plastic impact stopping the head, then the slip if the flight rose enough."""
         self._td = self.chain.impact(self._th, self._td, self._hv)
         self._hv = [0.0, 0.0]
-        self._hp[1] -= self.params.slip
+        p = self.params
+        rise = self._hp[1] - self._lift_y
+        if p.slip_min_rise == 0.0 or not rise <= p.slip_min_rise:
+            self._hp[1] -= p.slip
         self._flight = False
         self.events.append((self._t, 'attach'))

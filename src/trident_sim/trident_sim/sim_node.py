@@ -308,6 +308,10 @@ class SimNode(Node):
             'pulses_done': b.pulses_done, 'simulation_errors': b.errors,
             'last_error': b.last_error, 'marker_frames': self._markers.frame_number,
             'marker_frames_dropped': self._markers.dropped, 'lag_resets': self._lags,
+            'joint_stop': b.params.joint_stop,
+            'joint_stop_contacts': b.plant.stop_stats.contacts,
+            'joint_stop_max_penetration_rad': f'{b.plant.stop_stats.max_penetration:.4f}',
+            'joint_stop_contact_time_s': f'{b.plant.stop_stats.contact_time:.4f}',
         }
         status = DiagnosticStatus(level=level, name='trident_sim: simulated robot',
                                   message=text, hardware_id='trident_sim',

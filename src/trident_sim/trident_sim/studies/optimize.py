@@ -4,6 +4,8 @@ Maximises the drag-free apex rise of one jump over X = [L, gamma_max, omega_C, o
 Kd] with Nelder-Mead inside bounds (MODEL.md). The link mass is kept at its built value when
 L changes (the paper does not say how mass scales); the inertia follows I = k_isf m L^2 / 12.
 The search runs in coordinates scaled to the bounds so that every component moves alike.
+It is the paper's model study: gamma_max goes up to 140 deg, past the hardware range, so the
+joint stops are off here (``joint_stop: none``; docs/joint_stops_and_slip.md).
 """
 from __future__ import annotations
 
@@ -50,7 +52,7 @@ def bounds(params: RobotParams) -> np.ndarray:
 def apex_rise(params: RobotParams, x: np.ndarray, rtol: float) -> float:
     """Drag-free apex rise [m] of design ``x`` (0 when it does not lift off)."""
     L, gmax, wc, we, kp, kd = (float(v) for v in x)
-    p = replace(params, L=L, kp=kp, kd=kd)
+    p = replace(params, L=L, kp=kp, kd=kd, joint_stop='none')
     try:
         r = simulate_jump(p, Pulse(gmax, wc, we), drag=False, rtol=rtol, atol=rtol * 1e-3)
     except (ParamError, SimulationError):
