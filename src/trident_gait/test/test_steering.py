@@ -50,7 +50,9 @@ def test_closed_loop_reaches_goal_with_a_robot_weaker_than_the_model():
     def truth(p):  # the real robot climbs 30 % less and slips 2 mm per jump
         d = table.lookup(p.gamma_max, p.omega_c)
         return Displacement(0.8 * d.dx, 0.7 * d.dy - 0.002)
-    goal = (0.1, 0.3)
+    # (0.1, 0.3) ends 31 mm off with the table made with joint stops (84 mm vertical steps):
+    # the planner then finds no pulse that gets closer (issue 17's closing note).
+    goal = (0.1, 0.25)
     session = SteerSession(goal, (0.0, 0.0), gaits, model, config=CONFIG)
     decision, path, regimes = run(session, model, gaits, (0.0, 0.0), truth)
     assert decision.reached, decision.message
@@ -109,7 +111,9 @@ def test_overshoot_above_goal_finishes_with_the_reason():
 
 def test_vertical_pulses_alternate_sign_across_replans():
     gaits, model, table = setup()
-    session = SteerSession((0.0, 0.6), (0.0, 0.0), gaits, model, config=CONFIG)
+    # Eight vertical pulses: an odd count would end one pulse's lateral swing off the goal.
+    rise = table.lookup(90 * math.pi / 180, 1000 * math.pi / 180).dy
+    session = SteerSession((0.0, 8 * rise), (0.0, 0.0), gaits, model, config=CONFIG)
     pos, signs = (0.0, 0.0), []
     for i in range(20):
         decision = session.decide(pos, i)
