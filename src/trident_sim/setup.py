@@ -29,6 +29,7 @@ setup(
             'sweep = trident_sim.studies.sweep:main',
             'optimize = trident_sim.studies.optimize:main',
             'jump = trident_sim.studies.jump:main',
+            'calibrate = trident_sim.studies.calibrate:main',
         ],
     },
 )

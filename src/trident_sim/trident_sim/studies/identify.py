@@ -1,0 +1,342 @@
+"""System identification of the model from recorded jumps (pure core; docs/calibration.md).
+
+:func:`calibrate` fits a chosen subset of :data:`FIT_PARAMETERS` with
+``scipy.optimize.least_squares``. Residuals: each jump's two joint-angle traces at the
+recorded sample times, and its head displacements (apex rise, lateral displacement at the
+apex, net rise), each divided by its measurement noise. Every evaluation simulates all the
+jumps in one :class:`~trident_sim.integrator.BatchIntegrator` batch, each from its recorded
+starting pose.
+
+The covariance at the solution is cluster-robust, with each jump a cluster:
+``B^-1 (sum_j g_j g_j^T) B^-1 * G/(G-1)`` with ``B = J^T J`` and ``g_j = J_j^T r_j``
+the gradient of jump j. Within a jump the residuals are not independent (an error in the
+recorded starting pose, or in the model, shifts a whole trace), which the textbook
+``s^2 (J^T J)^-1`` ignores and then gives intervals several times too narrow. The 95%
+intervals use Student's t with G - 1 degrees of freedom (G jumps). docs/calibration.md.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+import math
+import time
+
+import numpy as np
+from scipy.interpolate import CubicHermiteSpline
+from scipy.optimize import least_squares
+from scipy.stats import t as student_t
+
+from trident_sim.integrator import BatchIntegrator, PulseArrays, rest_state
+from trident_sim.params import ParamError, RobotParams
+from trident_sim.studies.recordings import MIN_JUMPS, MeasuredJump
+
+CORRELATED = 0.95  # |correlation| above which two estimates are not separately identified
+FLAT = 1e-6  # a Jacobian column this small (relative to the largest) has no effect
+
+
+class FitError(RuntimeError):
+    """The fit cannot give a result: NaN residuals, a failed simulation, no convergence."""
+
+
+@dataclass(frozen=True)
+class FitParameter:
+    """One fittable quantity: a RobotParams field, or a scale factor on one."""
+
+    name: str
+    field: str  # RobotParams field it sets
+    unit: str
+    scale: bool  # True: the value multiplies the base value of ``field``
+    typical: float  # typical size, the search's unit step (for fields with a zero default)
+    lo: float
+    hi: float
+    description: str
+
+    def value(self, base: RobotParams) -> float:
+        """Return this parameter's value in ``base`` (1 for a scale factor)."""
+        return 1.0 if self.scale else float(getattr(base, self.field))
+
+    def apply(self, params: RobotParams, base: RobotParams, value: float) -> RobotParams:
+        """Return ``params`` with this parameter set to ``value``."""
+        v = value * getattr(base, self.field) if self.scale else value
+        return replace(params, **{self.field: v})
+
+
+FIT_PARAMETERS: dict[str, FitParameter] = {p.name: p for p in (
+    FitParameter('c_x', 'c_x', 'N', False, 0.08, 0.0, 5.0, 'lateral Coulomb drag per link'),
+    FitParameter('c_y', 'c_y', 'N', False, 0.45, 0.0, 5.0, 'vertical Coulomb drag per link'),
+    FitParameter('slip', 'slip', 'm', False, 0.005, 0.0, 0.05, 'slip per landing'),
+    FitParameter('k_isf', 'k_isf', '-', False, 2.0, 0.2, 20.0, 'inertia scale factor'),
+    FitParameter('stall_scale', 'tau_stall', '-', True, 1.0, 0.2, 5.0,
+                 'motor stall-torque scale'),
+    FitParameter('speed_scale', 'omega_nl', '-', True, 1.0, 0.2, 5.0,
+                 'motor no-load-speed scale'),
+    FitParameter('kp', 'kp', 'N*m/rad', False, 1.0, 0.01, 50.0, 'effective PD gain Kp'),
+    FitParameter('kd', 'kd', 'N*m*s/rad', False, 0.1, 0.0, 5.0, 'effective PD gain Kd'),
+    FitParameter('stop_stiffness', 'stop_stiffness', 'N*m/rad', False, 100.0, 1.0, 1e4,
+                 'joint-stop stiffness'),
+)}
+DEFAULT_FIT = ('c_y', 'slip', 'stall_scale')
+
+
+@dataclass(frozen=True)
+class Noise:
+    """Measurement noise that weights the residuals (one standard deviation)."""
+
+    joint: float = 0.0025  # [rad] encoder: 910 counts/rev quantisation (2 mrad) + jitter
+    head: float = 0.0005  # [m] head displacement from the Vicon markers
+
+    def __post_init__(self) -> None:
+        for name in ('joint', 'head'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ParamError(f'{name} noise = {value!r}: must be finite and > 0')
+
+
+@dataclass
+class Simulated:
+    """Model predictions for a list of jumps (same order)."""
+
+    gamma: list[np.ndarray]  # each (K, 2) [rad] at the jump's sample times
+    apex_dy: np.ndarray  # (N,) [m] highest head position at the jump's frame times
+    net_dx: np.ndarray  # (N,) [m]
+    net_dy: np.ndarray  # (N,) [m]
+
+
+def simulate_jumps(params: RobotParams, jumps: Sequence[MeasuredJump], *, rtol: float = 1e-6,
+                   atol: float = 1e-9) -> Simulated:
+    """Simulate every jump in one batch from its recorded pose; sample it like the recording.
+
+    :raises FloatingPointError: if the integration fails.
+    """
+    n = len(jumps)
+    # No rest: the head is pinned in stance once the command is over, so the net rise is
+    # known at the end of extension, and the stuck-link drag makes the rest costly to step.
+    pulses = PulseArrays(*(np.array([getattr(j.pulse, f) for j in jumps], float)
+                           for f in ('gamma_max', 'omega_c', 'omega_e')), np.zeros(n))
+    y0 = rest_state(n, np.array([j.theta0 for j in jumps]))
+    out = BatchIntegrator(params, rtol=rtol, atol=atol).run(pulses, y0, mode='climb',
+                                                             record=True)
+    gammas, apex = [], np.zeros(n)
+    for k, jump in enumerate(jumps):
+        tr = out.traces[k]
+        y = np.array(tr.y)
+        t = np.array(tr.t)
+        gammas.append(joint_angles_at(jump.t, t, y))
+        # Beyond the end of the run (the command is over) the head holds where it is.
+        apex[k] = np.max(np.interp(jump.t_head, t, y[:, 1])) - y0[k, 1]
+    return Simulated(gammas, apex, out.y[:, 0] - y0[:, 0], out.y[:, 1] - y0[:, 1])
+
+
+@dataclass
+class JumpResiduals:
+    """Residuals of one jump: joint-trace RMS [rad] and head displacement errors [m]."""
+
+    source: str
+    joint_rms: float
+    apex_dy: float
+    net_dx: float
+    net_dy: float
+
+
+def joint_angles_at(t_out: np.ndarray, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Joint angles (K, 2) at ``t_out`` from a run's steps: cubic Hermite in (gamma, rate).
+
+    The steps are up to milliseconds long; straight lines between them would be off by about
+    a milliradian while the joints accelerate, a bias the size of the encoder noise.
+    At an event (two samples at one time) the later, post-event one is kept.
+    """
+    keep = np.append(np.diff(t) > 0.0, True)
+    t, y = t[keep], y[keep]
+    g, gd = y[:, 3:5] - y[:, 2:4], y[:, 8:10] - y[:, 7:9]
+    if t.size < 2:
+        return np.repeat(g[-1:], t_out.size, axis=0)
+    spline = CubicHermiteSpline(t, g, gd, axis=0, extrapolate=False)
+    out = spline(np.clip(t_out, t[0], t[-1]))
+    return out
+
+
+def residual_vector(sim: Simulated, jumps: Sequence[MeasuredJump], noise: Noise) -> np.ndarray:
+    """Return the weighted residuals (simulated - measured) / noise of every jump."""
+    parts = []
+    for k, j in enumerate(jumps):
+        parts.append(((sim.gamma[k] - j.gamma) / noise.joint).ravel())
+        parts.append(np.array([sim.apex_dy[k] - j.apex_dy, sim.net_dx[k] - j.net_dx,
+                               sim.net_dy[k] - j.net_dy]) / noise.head)
+    return np.concatenate(parts)
+
+
+def per_jump(sim: Simulated, jumps: Sequence[MeasuredJump]) -> list[JumpResiduals]:
+    """Return the residuals of each jump, in physical units."""
+    return [JumpResiduals(j.source, float(np.sqrt(np.mean((sim.gamma[k] - j.gamma) ** 2))),
+                          float(sim.apex_dy[k] - j.apex_dy), float(sim.net_dx[k] - j.net_dx),
+                          float(sim.net_dy[k] - j.net_dy))
+            for k, j in enumerate(jumps)]
+
+
+@dataclass
+class Calibration:
+    """The result of a fit: estimates, uncertainty, identifiability and residuals."""
+
+    names: list[str]
+    units: list[str]
+    initial: np.ndarray  # (P,) values the fit started from
+    estimate: np.ndarray  # (P,)
+    std: np.ndarray  # (P,) standard errors (inf: not identifiable)
+    correlation: np.ndarray  # (P, P)
+    warnings: list[str]
+    not_identifiable: list[str]
+    before: list[JumpResiduals]
+    after: list[JumpResiduals]
+    cost_before: float  # 0.5 * sum of squared weighted residuals
+    cost_after: float
+    reduced_chi2: float
+    n_residuals: int
+    t95: float  # Student-t quantile of the 95% intervals
+    evaluations: int
+    elapsed: float  # [s]
+    params: RobotParams  # the calibrated robot
+    base: RobotParams  # the robot the fit started from
+    simulated_before: Simulated = field(repr=False, default=None)  # type: ignore[assignment]
+    simulated_after: Simulated = field(repr=False, default=None)  # type: ignore[assignment]
+
+    @property
+    def ci95(self) -> np.ndarray:
+        """Return (P, 2) 95% confidence intervals."""
+        return np.column_stack([self.estimate - self.t95 * self.std,
+                                self.estimate + self.t95 * self.std])
+
+
+def _check_names(fit: Sequence[str]) -> list[FitParameter]:
+    if not fit:
+        raise ParamError('nothing to fit: name at least one parameter')
+    unknown = [n for n in fit if n not in FIT_PARAMETERS]
+    if unknown:
+        raise ParamError(f'cannot fit {", ".join(unknown)} (choose from '
+                         f'{", ".join(FIT_PARAMETERS)})')
+    if len(set(fit)) != len(fit):
+        raise ParamError(f'a parameter is named twice in {", ".join(fit)}')
+    return [FIT_PARAMETERS[n] for n in fit]
+
+
+def calibrate(base: RobotParams, jumps: Sequence[MeasuredJump], fit: Sequence[str] = DEFAULT_FIT,
+              *, noise: Noise | None = None, rtol: float = 1e-6, max_evaluations: int = 200,
+              progress: Callable[[int, float], None] | None = None) -> Calibration:
+    """Fit ``fit`` (names of :data:`FIT_PARAMETERS`) to the jumps, starting from ``base``.
+
+    :raises ParamError: for an unknown parameter name or too few jumps.
+    :raises FitError: NaN residuals, a failed simulation, or no convergence.
+    """
+    noise = noise or Noise()
+    specs = _check_names(fit)
+    if len(jumps) < MIN_JUMPS:
+        raise ParamError(f'{len(jumps)} jumps: the fit needs at least {MIN_JUMPS}')
+    x0 = np.array([p.value(base) for p in specs])
+    typical = np.array([p.typical for p in specs])
+    lo = np.array([p.lo for p in specs]) / typical
+    hi = np.array([p.hi for p in specs]) / typical
+    u0 = np.clip(x0 / typical, lo, hi)
+    calls = [0]
+
+    def robot(u: np.ndarray) -> RobotParams:
+        p = base
+        for spec, value in zip(specs, u * typical, strict=True):
+            p = spec.apply(p, base, float(value))
+        return p
+
+    def simulate(u: np.ndarray) -> Simulated:
+        try:
+            return simulate_jumps(robot(u), jumps, rtol=rtol, atol=rtol * 1e-3)
+        except (FloatingPointError, ParamError) as exc:
+            raise FitError(f'simulation failed at {_describe(specs, u * typical)}: '
+                           f'{exc}') from None
+
+    def fun(u: np.ndarray) -> np.ndarray:
+        calls[0] += 1
+        r = residual_vector(simulate(u), jumps, noise)
+        if not np.all(np.isfinite(r)):
+            raise FitError(f'non-finite residuals at {_describe(specs, u * typical)}')
+        if progress is not None:
+            progress(calls[0], 0.5 * float(r @ r))
+        return r
+
+    started = time.perf_counter()
+    sim0 = simulate(u0)
+    r0 = residual_vector(sim0, jumps, noise)
+    if not np.all(np.isfinite(r0)):
+        raise FitError('non-finite residuals at the start: check the recording')
+    # Finite differences over 1% of the typical size: well above the integrator's jitter
+    # and wide enough to average over the small steps the hybrid events leave in the
+    # residuals; tolerances to match (the intervals are far wider than 1e-4).
+    res = least_squares(fun, u0, bounds=(lo, hi), diff_step=1e-2, x_scale=1.0,
+                        ftol=1e-4, xtol=1e-4, gtol=1e-6, max_nfev=max_evaluations,
+                        method='trf')
+    if res.status <= 0:
+        raise FitError(f'the fit did not converge in {res.nfev} evaluations '
+                       f'({res.message}); at {_describe(specs, res.x * typical)}')
+    m, n = res.fun.size, len(specs)
+    if m <= n:
+        raise FitError(f'{m} residuals for {n} parameters: record more jumps')
+    chi2 = 2.0 * res.cost / (m - n)
+    sizes = [2 * j.t.size + 3 for j in jumps]  # residual_vector's layout per jump
+    std_u, corr, warnings, flagged = _uncertainty(res.jac, res.fun, sizes,
+                                                  [p.name for p in specs])
+    estimate = res.x * typical
+    params = robot(res.x)
+    sim1 = simulate(res.x)
+    for k, spec in enumerate(specs):
+        if (res.active_mask[k] != 0) and spec.name not in flagged:
+            warnings.append(f'{spec.name} ended at its bound {estimate[k]:.6g}: the interval '
+                            'ignores the bound')
+    return Calibration([p.name for p in specs], [p.unit for p in specs], x0, estimate,
+                       std_u * typical, corr, warnings, flagged, per_jump(sim0, jumps),
+                       per_jump(sim1, jumps), 0.5 * float(r0 @ r0), float(res.cost), chi2, m,
+                       float(student_t.ppf(0.975, len(jumps) - 1)), calls[0] + 2,
+                       time.perf_counter() - started, params, base, sim0, sim1)
+
+
+def _uncertainty(jac: np.ndarray, r: np.ndarray, sizes: Sequence[int], names: list[str]
+                 ) -> tuple[np.ndarray, np.ndarray, list[str], list[str]]:
+    """Return cluster-robust standard errors, correlation, warnings, non-identifiable names.
+
+    :param sizes: number of residuals of each jump (consecutive in ``r`` and ``jac``).
+    """
+    n = len(names)
+    norms = np.linalg.norm(jac, axis=0)
+    flat = norms <= FLAT * max(float(norms.max()), 1e-300)
+    warnings, flagged = [], []
+    for k in np.flatnonzero(flat):
+        flagged.append(names[k])
+        warnings.append(f'{names[k]} is not identifiable: it does not change the residuals '
+                        '(e.g. no jump reaches the joint stop, or the noise hides it)')
+    ok = np.flatnonzero(~flat)
+    std = np.full(n, math.inf)
+    corr = np.full((n, n), np.nan)
+    if ok.size:
+        Js = jac[:, ok] / norms[ok]
+        bread = np.linalg.pinv(Js.T @ Js, rcond=1e-12, hermitian=True)
+        edges = np.cumsum([0, *sizes])
+        grads = np.array([Js[a:b].T @ r[a:b] for a, b in zip(edges[:-1], edges[1:],
+                                                              strict=True)])
+        groups = len(sizes)
+        meat = grads.T @ grads * groups / (groups - 1)
+        cov = bread @ meat @ bread / np.outer(norms[ok], norms[ok])
+        sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        std[ok] = sd
+        c = cov / np.outer(sd, sd)
+        corr[np.ix_(ok, ok)] = c
+        for a in range(ok.size):
+            for b in range(a + 1, ok.size):
+                if abs(c[a, b]) > CORRELATED:
+                    i, j = names[ok[a]], names[ok[b]]
+                    for name in (i, j):
+                        if name not in flagged:
+                            flagged.append(name)
+                    warnings.append(f'{i} and {j} are not separately identifiable: '
+                                    f'correlation {c[a, b]:+.3f} (only a combination is '
+                                    'determined; fix one or record jumps that separate them)')
+    np.fill_diagonal(corr, 1.0)
+    return std, corr, warnings, flagged
+
+
+def _describe(specs: Sequence[FitParameter], values: np.ndarray) -> str:
+    return ', '.join(f'{p.name} = {v:.6g} {p.unit}' for p, v in zip(specs, values, strict=True))
