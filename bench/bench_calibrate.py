@@ -1,0 +1,154 @@
+"""Benchmark of ``calibrate``: one batch per model evaluation vs per-jump ``solve_ivp``.
+
+The same fit (C_y, slip and the stall-torque scale from 30 recorded jumps: the model with
+C_y x1.5, slip 7 mm and stall torque x0.85, plus encoder and marker noise) is run twice:
+
+* batched: :func:`trident_sim.studies.identify.calibrate` as shipped, every evaluation one
+  :class:`~trident_sim.integrator.BatchIntegrator` run over all 30 jumps;
+* baseline: the same calibrate with its simulation swapped for a loop over the jumps, each a
+  plain scipy ``solve_ivp`` (RK45, same rtol/atol, same right-hand side of one point) with
+  terminal events for lift-off and apex, the plastic landing and slip between runs.
+
+Each is repeated (``--repeats``, interleaved: the machine is shared); medians and their ratio
+are printed, with the estimates of both (they must agree within their intervals).
+
+Run: ``python bench/bench_calibrate.py`` (``--jumps 30 --repeats 3``).
+"""
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+import os
+import statistics
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from trident_sim.controller import PulseCommand
+from trident_sim.integrator import BatchIntegrator, Context, PulseArrays, rest_state
+from trident_sim.params import RobotParams
+from trident_sim.studies import identify
+from trident_sim.studies.recordings import MeasuredJump
+from trident_sim.studies.synthetic import lab_pulses, record_jumps, recording_from_raw
+
+
+def solve_ivp_jump(integ: BatchIntegrator, jump: MeasuredJump, rtol: float, atol: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Simulate one jump (rest 0) with solve_ivp; return the step times and states."""
+    p = jump.pulse
+    cmd = PulseCommand(p)
+    bps = [cmd.t_compress, cmd.t_extend_end]
+    pulses = PulseArrays(*(np.array([v]) for v in (p.gamma_max, p.omega_c, p.omega_e, 0.0)))
+    y = rest_state(1, jump.theta0)[0]
+    t, seg, flight = 0.0, 0, False
+    ts, ys = [np.array([0.0])], [y[None]]
+    lift_y = np.nan
+
+    def ctx(seg: int, flight: bool) -> Context:
+        return Context(pulses, pulses.breakpoints, np.array([seg]), np.array([flight]))
+
+    def rhs(tt: float, yy: np.ndarray, seg: int, flight: bool) -> tuple[np.ndarray, float]:
+        f, fy, _ = integ.rhs(np.array([tt]), yy[None], ctx(seg, flight))
+        return f[0], float(fy[0])
+
+    def rises(tt: float, yy: np.ndarray, seg: int) -> bool:
+        y0 = yy.copy()
+        y0[5:7] = 0.0
+        return rhs(tt, y0, seg, True)[0][6] > 0.0
+
+    t_max = cmd.t_extend_end + 0.25
+    while True:
+        while seg < 2 and bps[seg] <= t:
+            seg += 1
+        if not flight and rhs(t, y, seg, False)[1] <= 0.0 and rises(t, y, seg):
+            flight, lift_y = True, y[1]
+            y = y.copy()
+            y[5:7] = 0.0
+        if seg >= 2 and not flight:
+            break
+        t_end = min(bps[seg] if seg < 2 else t_max, t_max)
+
+        def fun(tt: float, yy: np.ndarray, seg: int = seg, flight: bool = flight) -> np.ndarray:
+            return rhs(tt, yy, seg, flight)[0]
+
+        def guard(tt: float, yy: np.ndarray, seg: int = seg, flight: bool = flight) -> float:
+            return yy[6] if flight else rhs(tt, yy, seg, False)[1]
+        guard.terminal = True
+        guard.direction = -1
+        sol = solve_ivp(fun, (t, t_end), y, method='RK45', rtol=rtol, atol=atol, events=guard)
+        ts.append(sol.t)
+        ys.append(sol.y.T)
+        if sol.t_events[0].size:
+            t, y = float(sol.t_events[0][0]), sol.y_events[0][0].copy()
+            if flight:  # apex: plastic landing and the slip rule, as the batched run
+                yy = y[None].copy()
+                fl = np.array([True])
+                integ.attach(np.array([0]), yy, fl, np.array([y[1] - lift_y]))
+                y, flight = yy[0], False
+            elif rises(t, y, seg):
+                flight, lift_y = True, y[1]
+                y[5:7] = 0.0
+            ts.append(np.array([t]))
+            ys.append(y[None])
+            continue
+        t, y = float(sol.t[-1]), sol.y[:, -1].copy()
+        if t >= t_max:
+            break
+    return np.concatenate(ts), np.concatenate(ys)
+
+
+def solve_ivp_simulate(params: RobotParams, jumps: Sequence[MeasuredJump], *,
+                       rtol: float = 1e-6, atol: float = 1e-9) -> identify.Simulated:
+    """Per-jump solve_ivp stand-in for :func:`identify.simulate_jumps` (same outputs)."""
+    integ = BatchIntegrator(params, rtol=rtol, atol=atol)
+    gammas, apex, dx, dy = [], [], [], []
+    for jump in jumps:
+        t, y = solve_ivp_jump(integ, jump, rtol, atol)
+        order = np.argsort(t, kind='stable')
+        t, y = t[order], y[order]
+        gammas.append(identify.joint_angles_at(jump.t, t, y))
+        apex.append(np.max(np.interp(jump.t_head, t, y[:, 1])))
+        dx.append(y[-1, 0])
+        dy.append(y[-1, 1])
+    return identify.Simulated(gammas, np.array(apex), np.array(dx), np.array(dy))
+
+
+def main() -> None:
+    """Run the benchmark and print medians and their ratio."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--jumps', type=int, default=30)
+    ap.add_argument('--repeats', type=int, default=3)
+    args = ap.parse_args()
+    base = RobotParams()
+    truth = RobotParams(c_y=1.5 * base.c_y, slip=0.007, tau_stall=0.85 * base.tau_stall)
+    raw = record_jumps(truth, lab_pulses(args.jumps), np.random.default_rng(7))
+    jumps = recording_from_raw(raw, truth).jumps
+    fit = ('c_y', 'slip', 'stall_scale')
+    batched = identify.simulate_jumps
+    times: dict[str, list[float]] = {'batched': [], 'solve_ivp per jump': []}
+    results = {}
+    for _ in range(args.repeats):
+        for label, sim in (('batched', batched), ('solve_ivp per jump', solve_ivp_simulate)):
+            identify.simulate_jumps = sim
+            try:
+                t0 = time.perf_counter()
+                cal = identify.calibrate(base, jumps, fit)
+                times[label].append(time.perf_counter() - t0)
+            finally:
+                identify.simulate_jumps = batched
+            results[label] = cal
+    print(f'calibration of {", ".join(fit)} from {len(jumps)} jumps, {args.repeats} runs each, '
+          f'{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}')
+    for label, ts in times.items():
+        cal = results[label]
+        est = ', '.join(f'{n} {v:.5g} +- {cal.t95 * s:.2g}' for n, v, s in
+                        zip(cal.names, cal.estimate, cal.std, strict=True))
+        print(f'  {label:<20} median {statistics.median(ts):7.2f} s  (runs '
+              f'{", ".join(f"{x:.2f}" for x in ts)}; {cal.evaluations} evaluations)  {est}')
+    ratio = statistics.median(times['solve_ivp per jump']) / statistics.median(times['batched'])
+    print(f'  ratio solve_ivp / batched: {ratio:.1f}x')
+
+
+if __name__ == '__main__':
+    main()
