@@ -73,6 +73,8 @@ want_build=$( (cd src && find . -type f ! -name '*.py' ! -name '*.pyc' ! -path '
   | sha256sum | cut -c1-16)
 if [ "$(cat "$stamp_dir/build" 2>/dev/null)" != "$want_build" ] || [ ! -f install/local_setup.bash ]; then
   echo "[setup] colcon build"
+  # --symlink-install leaves links to files a pull removed; colcon then fails to copy them
+  [ -d build ] && find build -xtype l -delete
   colcon --log-base log build --symlink-install --base-paths src \
     --event-handlers console_cohesion- summary+ \
     --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$venv/bin/python" \

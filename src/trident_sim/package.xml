@@ -31,6 +31,8 @@
   <!-- Optional: studies on a Dask cluster (sweep/optimize/uncertainty --cluster) -->
   <exec_depend>python3-dask</exec_depend>
   <exec_depend>python3-distributed</exec_depend>
+  <!-- rosbags (PyPI only, pinned in env/requirements-py.txt): calibrate reads bags -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>

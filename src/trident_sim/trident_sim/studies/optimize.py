@@ -10,6 +10,8 @@ component moves alike.
 starts drawn with ``--seed``) in parallel on the study engine's executor: local processes by
 default, or a Dask cluster with ``--cluster tcp://HOST:8786`` / ``local:N``. Each restart is
 one task (its Nelder-Mead iterations are sequential); the best per motor is reported.
+It is the paper's model study: gamma_max goes up to 140 deg, past the hardware range, so the
+joint stops are off here (``joint_stop: none``; docs/joint_stops_and_slip.md).
 """
 from __future__ import annotations
 
@@ -58,7 +60,7 @@ def bounds(params: RobotParams) -> np.ndarray:
 def apex_rise(params: RobotParams, x: np.ndarray, rtol: float) -> float:
     """Drag-free apex rise [m] of design ``x`` (0 when it does not lift off)."""
     L, gmax, wc, we, kp, kd = (float(v) for v in x)
-    p = replace(params, L=L, kp=kp, kd=kd)
+    p = replace(params, L=L, kp=kp, kd=kd, joint_stop='none')
     try:
         r = simulate_jump(p, Pulse(gmax, wc, we), drag=False, rtol=rtol, atol=rtol * 1e-3)
     except (ParamError, SimulationError):
