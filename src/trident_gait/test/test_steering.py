@@ -50,9 +50,7 @@ def test_closed_loop_reaches_goal_with_a_robot_weaker_than_the_model():
     def truth(p):  # the real robot climbs 30 % less and slips 2 mm per jump
         d = table.lookup(p.gamma_max, p.omega_c)
         return Displacement(0.8 * d.dx, 0.7 * d.dy - 0.002)
-    # (0.1, 0.3) ends 31 mm off with the table made with joint stops (84 mm vertical steps):
-    # the planner then finds no pulse that gets closer (issue 17's closing note).
-    goal = (0.1, 0.25)
+    goal = (0.1, 0.3)
     session = SteerSession(goal, (0.0, 0.0), gaits, model, config=CONFIG)
     decision, path, regimes = run(session, model, gaits, (0.0, 0.0), truth)
     assert decision.reached, decision.message
