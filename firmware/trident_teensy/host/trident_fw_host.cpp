@@ -178,12 +178,14 @@ int main(int argc, char **argv) {
       std::fprintf(stderr, "trident_fw_host: host->firmware line %s\n", deaf ? "cut" : "restored");
     }
     if (opt.duration > 0 && ticks * period >= static_cast<uint64_t>(opt.duration * 1e9)) break;
-    // Inbound: whatever arrived, into the firmware's rx ring (as loop() does on the Teensy).
+    // Inbound: only what fits the firmware's rx ring, as loop() does on the Teensy; the rest
+    // stays in the pty (the kernel's flow control, USB NAKs on the board), so a flood is
+    // slowed down, never cut. A cut line (SIGUSR1) reads and discards everything.
     ssize_t n;
-    while ((n = read(fd, buf, sizeof buf)) > 0) {
-      if (!deaf && !fw.rx().push(buf, static_cast<size_t>(n))) {
-        std::fprintf(stderr, "trident_fw_host: rx ring full, %zd bytes dropped\n", n);
-      }
+    for (;;) {
+      const size_t room = deaf ? sizeof buf : std::min(sizeof buf, fw.rx().free_space());
+      if (room == 0 || (n = read(fd, buf, room)) <= 0) break;
+      if (!deaf) fw.rx().push(buf, static_cast<size_t>(n));
     }
     const uint32_t now_us = static_cast<uint32_t>((now_ns() - start) / 1000ull);
     const trident::Outputs out = fw.tick(now_us, plant.sensors());

@@ -340,3 +340,60 @@ def test_gains_and_rate_are_validated_parameters_applied_to_the_firmware(rig):
     rig.wait_diag(lambda v: v['telemetry_rate_setpoint'] == '50.0')
     values = rig.wait_diag(lambda v: 40.0 < float(v['telemetry_rate']) < 60.0)
     assert values['link_state'] == 'up'
+
+
+def test_an_exception_in_packet_handling_is_reported_and_the_reader_goes_on(
+        rig, rclpy_context):
+    """A handler bug injected into the in-process driver costs one packet, not the reader."""
+    from rclpy.parameter import Parameter
+
+    from trident_driver.driver_node import DriverNode
+
+    rig.start_emulator()
+    driver = DriverNode(context=rclpy_context,
+                        parameter_overrides=[Parameter('port', value=rig.link)])
+    rig.executor.add_node(driver)
+    receive = driver._session.receive
+    calls = []
+
+    def faulty(packet, now):
+        calls.append(packet)
+        if len(calls) == 300:
+            raise RuntimeError('injected handler bug')
+        return receive(packet, now)
+
+    driver._session.receive = faulty
+    try:
+        values = rig.wait_diag(lambda v: v['handler_errors'] == '1', 15.0)
+        assert 'injected handler bug' in values['last_handler_error']
+        bad = calls[299]
+        assert f'type 0x{bad.msg_type:02x} seq {bad.seq} payload {bad.payload.hex()}' in \
+            values['last_handler_error']
+        n = len(rig.joints)
+        assert rig.wait(lambda: len(rig.joints) > n + 50, 10.0), 'reader stopped'
+        assert rig.wait_diag(lambda v: v['link_state'] == 'up')['handler_errors'] == '1'
+    finally:
+        rig.executor.remove_node(driver)
+        driver.destroy_node()
+
+
+def test_joint_states_are_stamped_by_the_firmware_clock_through_bursty_delivery(rig):
+    """Frames arrive in bursts up to 8 ms apart; stamps keep the firmware's 1 ms spacing."""
+    rig.start_emulator('--burst-max', '0.008')
+    rig.start_driver('telemetry_rate:=1000.0')
+    rig.wait_joints()
+    rig.idle(1.0)  # the fit's first bins
+    start = len(rig.joints)
+    assert rig.wait(lambda: len(rig.joints) > start + 1500, 20.0), rig.logs()
+    window = rig.joints[start:start + 1500]
+    stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in window]
+    steps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
+    arrivals = [t for t, _ in window]
+    gaps = [b - a for a, b in zip(arrivals, arrivals[1:], strict=False)]
+    assert max(gaps) > 3e-3  # delivery really is bursty ...
+    off = [s for s in steps if abs(s - 1e-3) > 50e-6]
+    assert not off, (len(off), off[:10], rig.logs())  # ... the stamps are not
+    values = rig.wait_diag(lambda v: float(v['clock_jitter']) > 0.0)
+    assert values['clock_resets'] == '0'
+    assert abs(float(values['clock_drift_ppm'])) < 1000.0
+    assert float(values['clock_jitter']) > 1e-3  # arrivals off by milliseconds

@@ -247,6 +247,35 @@ def test_fw_host_handshakes_streams_1khz_telemetry_and_runs_a_pulse_with_the_pyt
     assert 'protocol 2' in fw_host.output()
 
 
+def test_fw_host_answers_every_frame_of_a_flood_it_cannot_keep_up_with(fw_host: FwHost):
+    """The host build reads only what fits its rx ring; the pty holds the rest (no drops)."""
+    import os
+    import threading
+
+    from trident_driver.framing import Deframer
+    from trident_driver.messages import Ack, Config, Gains, Hello, MsgType, decode, encode
+
+    peer = PtyPeer(fw_host.pty)
+    peer.send(Hello())
+    peer.send(Config(telemetry_rate_hz=0, watchdog_ms=250))
+    count = 6000  # 84 kB of GAINS: ~80 ticks of a full rx ring, far beyond the pty buffer
+    flood = b''.join(encode(Gains(1.0, 0.1), seq % 256) for seq in range(count))
+    fd = os.open(fw_host.pty, os.O_RDWR | os.O_NOCTTY)
+    writer = threading.Thread(target=os.write, args=(fd, flood), daemon=True)
+    writer.start()  # blocks whenever the pty is full, as USB flow control would
+    deframer, acks = Deframer(), []
+    deadline = time.monotonic() + 30.0
+    while len(acks) < count and time.monotonic() < deadline:
+        if select.select([fd], [], [], 0.2)[0]:
+            acks += [m for m in map(decode, deframer.feed(os.read(fd, 65536)))
+                     if isinstance(m, Ack) and m.acked_type == MsgType.GAINS]
+    writer.join(5.0)
+    os.close(fd)
+    assert len(acks) == count, fw_host.output()
+    assert [a.acked_seq for a in acks] == [seq % 256 for seq in range(count)]
+    assert 'dropped' not in fw_host.output()
+
+
 # The real driver node on the host program, over DDS
 
 

@@ -134,3 +134,32 @@ def test_reader_priority_is_applied_or_the_refusal_reported(tmp_path):
     finally:
         transport.stop()
         pty.close()
+
+
+def test_a_raising_packet_handler_is_reported_and_the_reader_goes_on(tmp_path):
+    pty = Pty(str(tmp_path / 'teensy'))
+    delivered: list[Packet] = []
+
+    def on_packets(packets: list[Packet], _now: float) -> None:
+        if not delivered:
+            delivered.extend(packets)
+            raise RuntimeError('injected handler bug')
+        delivered.extend(packets)
+
+    transport = SerialTransport(pty.link, lambda: None, on_packets=on_packets)
+    transport.start()
+    try:
+        wait_event(transport, PortEventKind.OPENED)
+        os.write(pty.master, encode_frame(Packet(0x80, 1, b'\x01')))
+        failure = wait_event(transport, PortEventKind.HANDLER_ERROR)
+        assert failure.reason == 'RuntimeError: injected handler bug'
+        assert failure.packets == [Packet(0x80, 1, b'\x01')]
+        os.write(pty.master, encode_frame(Packet(0x80, 2, b'\x02')))
+        deadline = time.monotonic() + 3.0
+        while len(delivered) < 2 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert delivered == [Packet(0x80, 1, b'\x01'), Packet(0x80, 2, b'\x02')]
+        assert transport.handler_errors == 1
+    finally:
+        transport.stop()
+        pty.close()

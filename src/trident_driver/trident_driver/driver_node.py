@@ -9,6 +9,7 @@ timers live on the executor thread. ``_lock`` guards the session between the two
 from __future__ import annotations
 
 from collections import deque
+from dataclasses import dataclass
 import math
 import queue
 import sys
@@ -37,6 +38,7 @@ from trident_common.convert import pulse_from_msg
 from trident_common.pulse import DISABLED_REASON, ESTOP_REASON, StatusEvent
 from trident_common.shutdown import init_keeping_context
 from trident_driver import cdr
+from trident_driver.clock import ClockFit
 from trident_driver.firmware import MAX_KD, MAX_KP
 from trident_driver.framing import Packet
 from trident_driver.messages import (
@@ -82,6 +84,19 @@ def _descriptor(text: str, lo: float | None = None, hi: float | None = None,
     return d
 
 
+@dataclass(frozen=True)
+class HandlerFailure:
+    """A packet whose handling raised in the reader thread, for the executor to report."""
+
+    packet: Packet
+    error: str
+
+    def describe(self) -> str:
+        """Return the packet (type, seq, payload hex) and the error, for the log."""
+        p = self.packet
+        return f'type 0x{p.msg_type:02x} seq {p.seq} payload {p.payload.hex()}: {self.error}'
+
+
 class DriverNode(Node):
     """Bridge between the Trident topics/services and the firmware over serial."""
 
@@ -93,7 +108,8 @@ class DriverNode(Node):
         self._port, baudrate, link_timeout, heartbeat, self._k_t, priority = (x.value for x in p)
         self._session = HostSession(link_timeout=link_timeout, heartbeat_period=heartbeat)
         self._lock = threading.Lock()
-        self._inbox: deque[Message | LinkState] = deque()  # reader thread -> executor
+        # reader thread -> executor
+        self._inbox: deque[Message | LinkState | HandlerFailure] = deque()
         self._last_key = (-1, -1, -1)  # (flags, pulse_id, phase) of the last telemetry
         self._fw_rx_errors = 0  # host frames the firmware rejected (TELEMETRY.rx_errors)
         self._joint_cdr = cdr.JointStateEncoder(names.JOINT_NAMES)
@@ -104,6 +120,10 @@ class DriverNode(Node):
         self._telemetry_mark = (time.monotonic(), 0)
         self._telemetry_rate = 0.0
         self._last_mismatch = ''
+        self._handler_errors = 0  # packets whose handling raised (the reader went on)
+        self._clock_fit = ClockFit()  # firmware clock -> time.monotonic(), reader thread only
+        self._ros_offset = self._ros_minus_monotonic()  # [ns] node clock - time.monotonic()
+        self._last_handler_error = ''
         self._joint_pub = self.create_publisher(JointState, names.JOINT_STATES, qos.TELEMETRY)
         self._motor_pub = self.create_publisher(MotorState, names.MOTOR_STATE, qos.TELEMETRY)
         self._status_pub = self.create_publisher(PulseStatus, names.PULSE_STATUS, qos.COMMAND)
@@ -205,30 +225,50 @@ class DriverNode(Node):
         return seq
 
     def _on_packets(self, packets: list[Packet], now: float) -> None:
-        """Reader thread: account packets, publish telemetry, queue the rest for the executor."""
+        """Reader thread: account packets, publish telemetry, queue the rest for the executor.
+
+        A packet whose handling raises is reported (logged with its bytes, counted in
+        diagnostics) and the next one is handled: one bad packet or handler bug must not
+        stop the only reader of the port.
+        """
         wake = False
         with self._lock:
             for packet in packets:
-                before = self._session.state
-                message = self._session.receive(packet, now)
-                if self._session.state is not before:
-                    self._inbox.append(before)
-                    wake = True
-                if message is None:
-                    continue
-                if not isinstance(message, Telemetry) or self._publish_telemetry(message):
-                    self._inbox.append(message)
+                try:
+                    wake |= self._on_packet(packet, now)
+                except Exception as err:  # noqa: BLE001 - see the docstring
+                    self._inbox.append(HandlerFailure(packet, f'{type(err).__name__}: {err}'))
                     wake = True
         if wake:
             self._guard.trigger()
 
-    def _publish_telemetry(self, t: Telemetry) -> bool:
-        """Publish JointState + MotorState (reader thread); True if flags or phase changed."""
+    def _on_packet(self, packet: Packet, now: float) -> bool:
+        """Handle one packet (reader thread, lock held); True if the executor has work."""
+        before = self._session.state
+        message = self._session.receive(packet, now)
+        wake = False
+        if self._session.state is not before:
+            self._inbox.append(before)
+            wake = True
+        if message is None:
+            return wake
+        if not isinstance(message, Telemetry) or self._publish_telemetry(message, now):
+            self._inbox.append(message)
+            wake = True
+        return wake
+
+    def _publish_telemetry(self, t: Telemetry, arrival: float) -> bool:
+        """Publish JointState + MotorState (reader thread); True if flags or phase changed.
+
+        The stamp is the firmware's sample time (``fw_time_us``) in the host clock, from the
+        running clock fit: USB/BLE batching delays the arrival, not the stamp.
+        """
         fw = self._session.firmware
         if fw is None or self._session.state is not LinkState.UP or not self.context.ok():
             return False
         s = to_sample(t, fw.counts_per_rev, self._k_t)
-        sec, nanosec = self.get_clock().now().seconds_nanoseconds()
+        stamp_ns = round(self._clock_fit.stamp(t.fw_time_us, arrival) * 1e9) + self._ros_offset
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
         # Pre-serialised CDR: the same bytes rclpy would produce, without its per-message
         # conversion cost (see cdr.py); this is the 1 kHz path.
         try:
@@ -258,6 +298,8 @@ class DriverNode(Node):
             item = self._inbox.popleft()
             if isinstance(item, LinkState):
                 self._on_link_change(item)
+            elif isinstance(item, HandlerFailure):
+                self._on_handler_failure(item.describe())
             else:
                 self._on_message(item)
         self._dispatch()
@@ -279,10 +321,18 @@ class DriverNode(Node):
                 self._link_lost(f'port closed: {event.reason}')
             else:
                 log.warning(f'port closed: {event.reason}')
+        elif event.kind is PortEventKind.HANDLER_ERROR:
+            self._on_handler_failure(f'{len(event.packets)} packets: {event.reason}')
         elif event.kind is PortEventKind.ABSENT:
             with self._lock:
                 self._session.closed(event.reason)
             log.warning(f'{event.reason}; retrying', throttle_duration_sec=5.0)
+
+    def _on_handler_failure(self, text: str) -> None:
+        self._handler_errors += 1
+        self._last_handler_error = text
+        self.get_logger().error(f'packet handling failed, reader goes on: {text}',
+                                throttle_duration_sec=1.0)
 
     def _on_link_change(self, before: LinkState) -> None:
         state, log = self._session.state, self.get_logger()
@@ -291,6 +341,8 @@ class DriverNode(Node):
             assert fw is not None
             self._last_mismatch = ''
             self._fw_enabled = False
+            with self._lock:
+                self._clock_fit.reset()  # maybe another board, surely another boot
             log.info(f'link up: firmware build {fw.firmware_build}, protocol '
                      f'{fw.protocol_version}, {fw.counts_per_rev:.2f} counts/rev')
             self._send(self._gains())
@@ -493,8 +545,23 @@ class DriverNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         self._motor_pub.publish(msg)
 
+    def _ros_minus_monotonic(self) -> int:
+        """Return node clock - time.monotonic() [ns], from the tightest of 5 bracketed reads."""
+        best = None
+        for _ in range(5):
+            before = self.get_clock().now().nanoseconds
+            mono = time.monotonic_ns()
+            after = self.get_clock().now().nanoseconds
+            if best is None or after - before < best[0]:
+                best = (after - before, (before + after) // 2 - mono)
+        assert best is not None
+        return best[1]
+
     def _publish_diagnostics(self) -> None:
         now = time.monotonic()
+        self._ros_offset = self._ros_minus_monotonic()  # follows NTP slewing the system clock
+        with self._lock:
+            clock = self._clock_fit.stats()
         stats, framing = self._session.stats, self._transport.deframer.stats
         t0, n0 = self._telemetry_mark
         self._telemetry_rate = (stats.telemetry - n0) / max(now - t0, 1e-9)
@@ -522,6 +589,11 @@ class DriverNode(Node):
             'link_losses': stats.link_losses, 'port_opens': self._transport.opens,
             'write_errors': self._transport.write_errors, 'pulses_queued': len(self._pulses),
             'reader_scheduling': self._transport.priority_status,
+            'handler_errors': self._handler_errors,
+            'clock_offset': f'{clock.offset:.6f}', 'clock_drift_ppm': f'{clock.drift * 1e6:.2f}',
+            'clock_jitter': f'{clock.jitter:.6f}', 'clock_delay': f'{clock.delay:.6f}',
+            'clock_resets': clock.resets,
+            'last_handler_error': self._last_handler_error or 'none',
         }
         status = DiagnosticStatus(level=level, name='trident_driver: serial link',
                                   message=text, hardware_id=self._transport.path or self._port,

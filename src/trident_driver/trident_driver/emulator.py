@@ -54,6 +54,7 @@ class Faults:
     disconnect_for: float = 0.5
     repeat_every: float = 0.0  # repeat stall/disconnect with this period (0 = once)
     drop_acks: tuple[str, ...] = ()  # drop the first ACK of each listed command (repeats count)
+    burst_max: float = 0.0  # hold output for a random 0..burst_max s between writes (USB/BLE)
 
 
 class Terminal:
@@ -120,6 +121,7 @@ class Emulator:
         self._next_garbage = 0.0
         self._next_chunk = 0.0
         self._stall_until = 0.0
+        self._hold_until = 0.0  # batched delivery (burst_max): nothing written before this
         self._due = {'stall': faults.stall_at, 'disconnect': faults.disconnect_at}  # [s]
         self._disconnect_now = False
         self._ack_drops = Counter(MsgType[name] for name in faults.drop_acks)
@@ -135,8 +137,11 @@ class Emulator:
             now = time.monotonic()
             self._scheduled_faults(now)
             stalled = now < self._stall_until
-            want_write = bool(self.backlog) and not stalled
+            held = now < self._hold_until
+            want_write = bool(self.backlog) and not stalled and not held
             timeout = max(0.0, next_tick - now)
+            if held:
+                timeout = min(timeout, self._hold_until - now)
             if want_write and self.faults.chunk_size:
                 timeout = min(timeout, max(0.0, self._next_chunk - now))
             readable, writable, _ = select.select(
@@ -154,7 +159,7 @@ class Emulator:
                 next_tick += TICK
             if self.firmware.session and self._session_t0 is None:
                 self._session_t0 = now
-            if not stalled:
+            if not stalled and now >= self._hold_until:
                 self._write(now)
 
     def _tick(self, due: float) -> None:
@@ -233,6 +238,8 @@ class Emulator:
             self.running = False
             return
         del self.backlog[:written]
+        if self.faults.burst_max:
+            self._hold_until = now + self.rng.uniform(0.0, self.faults.burst_max)
 
     def _scheduled_faults(self, now: float) -> None:
         f = self.faults
@@ -301,6 +308,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument('--drop-ack', action='append', default=[], metavar='COMMAND',
                    choices=[t.name for t in MsgType if t < MsgType.TELEMETRY],
                    help="drop the firmware's next ACK of this command (repeat to drop more)")
+    g.add_argument('--burst-max', type=float, default=0.0,
+                   help='[s] deliver output in bursts: hold it a random 0..BURST_MAX s')
     return p
 
 
@@ -318,7 +327,7 @@ def main(args: list[str] | None = None) -> int:
     faults = Faults(opts.drop_rate, opts.corrupt_rate, opts.truncate_rate, opts.garbage_every,
                     opts.garbage_bytes, chunk, opts.chunk_interval, opts.stall_at,
                     opts.stall_for, opts.disconnect_at, opts.disconnect_for, opts.repeat_every,
-                    tuple(opts.drop_ack))
+                    tuple(opts.drop_ack), opts.burst_max)
     vicon = None
     if opts.mocap:  # before the pty appears, so a ready link means the markers are flowing
         from trident_driver.emulator_vicon import ViconStandIn  # rclpy only when asked

@@ -34,6 +34,7 @@ class PortEventKind(enum.Enum):
     PACKETS = 'packets'
     CLOSED = 'closed'  # an open port failed or was closed
     ABSENT = 'absent'  # opening failed (reported once per distinct reason)
+    HANDLER_ERROR = 'handler_error'  # on_packets raised; ``packets`` holds the batch
 
 
 @dataclass(frozen=True)
@@ -81,6 +82,7 @@ class SerialTransport:
         self.path = ''
         self.opens = 0
         self.write_errors = 0
+        self.handler_errors = 0  # on_packets calls that raised (the reader went on)
         self._notify = notify
         # Called in the reader thread instead of posting PACKETS events (the node's fast path).
         self._on_packets = on_packets
@@ -198,6 +200,7 @@ class SerialTransport:
                 if not select.select([port.fd], [], [], self.read_timeout)[0]:
                     continue
                 data = os.read(port.fd, 4096)
+                read_at = time.monotonic()  # the arrival time of every packet in ``data``
             except (OSError, ValueError) as err:
                 return f'{self.path}: {err}'
             if not data:
@@ -206,10 +209,25 @@ class SerialTransport:
             if not packets:
                 continue
             if self._on_packets is not None:
-                self._on_packets(packets, time.monotonic())
+                self._deliver(packets, read_at)
             else:
-                self._post(PortEvent(PortEventKind.PACKETS, time.monotonic(), packets=packets))
+                self._post(PortEvent(PortEventKind.PACKETS, read_at, packets=packets))
         return 'transport stopped'
+
+    def _deliver(self, packets: list[Packet], read_at: float) -> None:
+        """Hand ``packets`` to ``on_packets``; what it raises is reported, not fatal.
+
+        This thread is the only reader of the port: if it died, the node would go on
+        heartbeating into a port nobody reads. So this is the one place that catches any
+        exception: the callback is foreign code, and the error goes to the executor.
+        """
+        assert self._on_packets is not None
+        try:
+            self._on_packets(packets, read_at)
+        except Exception as err:  # noqa: BLE001 - the reader must outlive any handler bug
+            self.handler_errors += 1
+            self._post(PortEvent(PortEventKind.HANDLER_ERROR, time.monotonic(), path=self.path,
+                                 reason=f'{type(err).__name__}: {err}', packets=packets))
 
     def _close(self) -> None:
         with self._lock:
