@@ -8,7 +8,7 @@ CXXFLAGS ?= -std=c++17 -O1 -Wall -Wextra -Werror -Wshadow
 # The Teensy 3.5 FPU is single precision: a silent double in the core would be slow there.
 CORE_FLAGS := -Wdouble-promotion
 CPPFLAGS += -MMD -MP
-VECTORS ?= ../../src/trident_driver/docs/protocol_vectors.txt
+VECTORS ?= ../../docs/protocol_vectors.txt
 
 CORE_SRC := $(wildcard src/core/*.cpp)
 TEST_SRC := $(wildcard test/*.cpp)

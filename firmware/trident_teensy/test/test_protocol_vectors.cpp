@@ -1,5 +1,5 @@
-// The codec against the driver's shared test vectors (src/trident_driver/docs/
-// protocol_vectors.txt, path from --vectors=): the same file the Python codec tests read, so
+// The codec against the driver's shared test vectors (docs/protocol_vectors.txt
+// at the repository root, path from --vectors=): the same file the Python codec tests read, so
 // both sides agree byte for byte.
 #include <cstdlib>
 #include <fstream>

@@ -23,7 +23,7 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[3]
 FW_DIR = ROOT / 'firmware' / 'trident_teensy'
-VECTORS = ROOT / 'src' / 'trident_driver' / 'docs' / 'protocol_vectors.txt'
+VECTORS = ROOT / 'docs' / 'protocol_vectors.txt'
 DEG = math.pi / 180.0
 
 

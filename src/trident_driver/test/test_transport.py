@@ -123,14 +123,38 @@ def test_write_timeout_keeps_the_port_open_and_the_next_frame_starts_clean(tmp_p
         pty.close()
 
 
+def sched_fifo_allowed() -> OSError | None:
+    """Try SCHED_FIFO 1 in a scratch thread: None if this process may, else the refusal."""
+    outcome: list[OSError | None] = []
+
+    def probe() -> None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+        except OSError as err:
+            outcome.append(err)
+        else:
+            outcome.append(None)
+
+    thread = threading.Thread(target=probe)
+    thread.start()
+    thread.join()
+    return outcome[0]
+
+
 def test_reader_priority_is_applied_or_the_refusal_reported(tmp_path):
+    refusal = sched_fifo_allowed()  # what this machine allows decides the one right answer
     pty = Pty(str(tmp_path / 'teensy'))
     transport = SerialTransport(pty.link, lambda: None, priority=1)
     transport.start()
     try:
         wait_event(transport, PortEventKind.OPENED)
-        status = transport.priority_status
-        assert status == 'SCHED_FIFO 1' or status.startswith('normal (SCHED_FIFO 1 refused')
+        if refusal is None:
+            assert transport.priority_status == 'SCHED_FIFO 1'
+            tid = transport._thread.native_id
+            assert os.sched_getscheduler(tid) == os.SCHED_FIFO
+            assert os.sched_getparam(tid).sched_priority == 1
+        else:
+            assert transport.priority_status == f'normal (SCHED_FIFO 1 refused: {refusal})'
     finally:
         transport.stop()
         pty.close()

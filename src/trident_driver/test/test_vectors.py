@@ -1,3 +1,5 @@
+"""The Python codec against docs/protocol_vectors.txt (the vectors themselves are checked
+against docs/protocol.md, independently of this codec, in test_protocol_spec.py)."""
 from __future__ import annotations
 
 import pathlib
@@ -18,7 +20,7 @@ from trident_driver.framing import (
 )
 from trident_driver.messages import MESSAGES, decode, encode
 
-PATH = pathlib.Path(__file__).resolve().parent.parent / 'docs' / 'protocol_vectors.txt'
+PATH = pathlib.Path(__file__).resolve().parents[3] / 'docs' / 'protocol_vectors.txt'
 RECORDS = vectors.parse(PATH.read_text().splitlines())
 
 

@@ -277,8 +277,8 @@ def message_class(type_text: str) -> type[Message]:
 
 
 def default_path() -> pathlib.Path:
-    """Return the vectors file of the source tree (next to this package)."""
-    return pathlib.Path(__file__).resolve().parent.parent / 'docs' / 'protocol_vectors.txt'
+    """Return the vectors file of the source tree (the repository's docs/)."""
+    return pathlib.Path(__file__).resolve().parents[3] / 'docs' / 'protocol_vectors.txt'
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,4 +1,4 @@
-// Trident serial protocol v1 (src/trident_driver/docs/protocol.md): packet framing, the
+// Trident serial protocol v1 (docs/protocol.md): packet framing, the
 // streaming deframer, and every message layout. The driver's protocol_vectors.txt is the judge.
 #pragma once
 
