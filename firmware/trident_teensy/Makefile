@@ -1,5 +1,7 @@
-# Host build of the firmware core: unit tests and the pty program trident_fw_host.
-#   make                 build both into $(BUILD)
+# Host build of the firmware core: unit tests, the pty program trident_fw_host, and the
+# shared library with a C ABI that the emulator (trident_emulator) loads.
+#   make                 build them into $(BUILD)
+#   make lib             only $(BUILD)/libtrident_fw.so
 #   make test VECTORS=.. run the unit tests (protocol vectors from VECTORS)
 # The board build is Teensyduino or PlatformIO (see README.md), not this file.
 BUILD ?= build
@@ -17,8 +19,18 @@ CORE_OBJ := $(CORE_SRC:%.cpp=$(BUILD)/%.o)
 TEST_OBJ := $(TEST_SRC:%.cpp=$(BUILD)/%.o)
 HOST_OBJ := $(HOST_SRC:%.cpp=$(BUILD)/%.o)
 
-.PHONY: all test bench check-board clean
-all: $(BUILD)/core_tests $(BUILD)/trident_fw_host check-board
+.PHONY: all lib test bench check-board clean
+all: $(BUILD)/core_tests $(BUILD)/trident_fw_host $(BUILD)/libtrident_fw.so check-board
+lib: $(BUILD)/libtrident_fw.so
+
+# Position-independent objects of the same sources, for the shared library.
+PIC_OBJ := $(CORE_SRC:%.cpp=$(BUILD)/pic/%.o) $(BUILD)/pic/capi/trident_fw_capi.o
+$(BUILD)/libtrident_fw.so: $(PIC_OBJ)
+	$(CXX) $(CXXFLAGS) -shared -o $@ $^
+$(BUILD)/pic/src/%.o: CXXFLAGS += $(CORE_FLAGS)
+$(BUILD)/pic/%.o: %.cpp
+	@mkdir -p $(dir $@)
+	$(CXX) $(CPPFLAGS) $(CXXFLAGS) -fPIC -c -o $@ $<
 
 $(BUILD)/libtrident_core.a: $(CORE_OBJ)
 	$(AR) rcs $@ $^
@@ -54,4 +66,4 @@ $(BUILD)/board.ok: trident_teensy.ino $(wildcard src/core/*.h) $(wildcard test/b
 clean:
 	rm -rf $(BUILD)
 
--include $(CORE_OBJ:.o=.d) $(TEST_OBJ:.o=.d) $(HOST_OBJ:.o=.d)
+-include $(CORE_OBJ:.o=.d) $(TEST_OBJ:.o=.d) $(HOST_OBJ:.o=.d) $(PIC_OBJ:.o=.d)

@@ -12,6 +12,7 @@
   <depend>trident_common</depend>
   <depend>trident_sim</depend>
   <depend>trident_driver</depend>
+  <depend>trident_emulator</depend>
   <depend>trident_gait</depend>
   <depend>trident_mocap</depend>
   <depend>std_msgs</depend>

@@ -26,7 +26,6 @@ setup(
     entry_points={
         'console_scripts': [
             'driver_node = trident_driver.driver_node:main',
-            'teensy_emulator = trident_driver.emulator:main',
         ],
     },
 )

@@ -319,11 +319,11 @@ TEST(joint_leaving_its_limit_stops_the_motors_and_logs_which_joint) {
   l.send(Enable{});
   l.send(pulse(2, 90, 500, 500, 0));
   l.tick(10);
-  l.sensors.count[1] = static_cast<int32_t>(-96.0f / 360.0f * kCountsPerRev);  // joint 2 out
+  l.sensors.count[1] = static_cast<int32_t>(-99.5f / 360.0f * kCountsPerRev);  // joint 2 out
   l.tick();
   CHECK(!l.fw.enabled());
   CHECK(!l.out.drive_enable);
-  CHECK(l.any_log_contains("joint 2 at -95."));
+  CHECK(l.any_log_contains("joint 2 at -99."));
   CHECK(l.any_log_contains("left its limit"));
   CHECK((l.fw.flags() & kFlagJointLimit) != 0);
   CHECK_EQ(l.last<PulseEventMsg>().phase, static_cast<uint8_t>(Phase::kAborted));

@@ -11,13 +11,13 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from trident_bringup.description import LAUNCH_ARGUMENTS, BringupOptions, NodeSpec, describe
+from trident_bringup.launcher import command_line
 
 
 def spec_action(spec: NodeSpec) -> Node | ExecuteProcess:
     """Return the launch action that starts ``spec``."""
-    if not spec.is_ros_node:
-        return ExecuteProcess(cmd=['ros2', 'run', spec.package, spec.executable,
-                                   *spec.arguments], output='screen', name=spec.executable)
+    if not spec.is_ros_node:  # the emulator: its installed executable, no `ros2 run` shell
+        return ExecuteProcess(cmd=command_line(spec), output='screen', name=spec.executable)
     return Node(package=spec.package, executable=spec.executable, name=spec.name,
                 parameters=[*spec.param_files, dict(spec.parameters)],
                 arguments=list(spec.arguments), output='screen')

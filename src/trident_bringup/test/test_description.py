@@ -34,7 +34,7 @@ def test_backend_argument_swaps_only_the_backend():
     assert executables(sim) == [('trident_sim', 'sim_node'), ('trident_mocap', 'mocap_node'),
                                 ('trident_gait', 'gait_node')]
     assert executables(robot) == [('trident_driver', 'driver_node')] + executables(sim)[1:]
-    assert executables(emu) == [('trident_driver', 'teensy_emulator')] + executables(robot)
+    assert executables(emu) == [('trident_emulator', 'teensy_emulator')] + executables(robot)
     assert sim[1:] != robot[1:]  # use_sim_time follows the sim's /clock ...
     assert [s.param_files for s in sim[1:]] == [s.param_files for s in robot[1:]]  # ... only
     assert [dict(s.parameters, use_sim_time=None) for s in sim[1:]] == [

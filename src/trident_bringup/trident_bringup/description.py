@@ -191,7 +191,7 @@ def describe(options: BringupOptions) -> list[NodeSpec]:
                                 else DEFAULT_PORT)
         if options.backend is Backend.EMULATOR:
             # --mocap: the emulator also stands in for the Vicon bridge (head markers)
-            specs.append(NodeSpec('trident_driver', 'teensy_emulator', '',
+            specs.append(NodeSpec('trident_emulator', 'teensy_emulator', '',
                                   arguments=('--link', port, '--mocap'), ready_file=port))
         driver_yaml = share_file('trident_driver', 'config', 'driver.yaml')
         specs.append(NodeSpec('trident_driver', 'driver_node', 'trident_driver',

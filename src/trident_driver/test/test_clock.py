@@ -5,7 +5,7 @@ import random
 
 import pytest
 
-from trident_driver.clock import FW_TIME_MODULO, ClockFit
+from trident_driver.clock import FW_TIME_MODULO, MAX_DRIFT, ClockFit
 
 DRIFT = 40e-6  # host runs 40 ppm fast
 OFFSET = 1234.5  # [s] host clock at firmware time 0
@@ -57,3 +57,13 @@ def test_the_uint32_wrap_is_unwrapped_and_a_firmware_reboot_resets_the_fit():
     rebooted = fit.stamp(0, 101.5)  # the firmware restarted: its clock is back at 0
     assert rebooted == pytest.approx(101.5)
     assert fit.stats().resets == 1 and fit.stats().samples == 1
+
+
+def test_a_growing_reader_backlog_is_not_taken_for_clock_drift():
+    fit = ClockFit()
+    # for 3 s the reader falls behind by 1 % (30 ms in all), then catches up at once
+    samples = [(k * 1000, OFFSET + k * 1e-3 + 0.01 * k * 1e-3) for k in range(3000)]
+    stamps = [fit.stamp(fw, arrival) for fw, arrival in samples]
+    assert abs(fit.stats().drift) <= MAX_DRIFT
+    steps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
+    assert all(abs(s - 1e-3) < 20e-6 for s in steps)

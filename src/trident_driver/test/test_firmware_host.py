@@ -377,7 +377,7 @@ def test_driver_node_on_the_firmware_runs_a_pulse_and_reports_watchdog_estop_and
     assert spin(executor, lambda: not motors[-1].enabled, 2.0), why()
     assert spin(executor, lambda: joints[-1][1].position[1] < -95 * DEG, 1.0), why()
     said = re.compile(r'firmware: joint 2 at -100\.\d deg left its limit '
-                      r'\(trip at \+-95\.0 deg\): motors disabled')
+                      r'\(trip at \+-99\.0 deg\): motors disabled')
     assert spin(executor, lambda: said.search(processes.output(driver)), 2.0), why()
     response = call_enable(True)
     assert not response.success  # refused while the joint is out

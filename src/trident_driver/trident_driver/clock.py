@@ -19,6 +19,9 @@ from dataclasses import dataclass
 import math
 
 FW_TIME_MODULO = 1 << 32  # fw_time_us is a uint32 [us], wraps after 71.6 min
+# Crystal (Teensy: +-50 ppm) against an NTP-disciplined host clock: far below 0.05 %. A
+# steeper fit is a growing backlog of the reader (no quick frame for seconds), not drift.
+MAX_DRIFT = 5e-4
 
 
 @dataclass(frozen=True)
@@ -133,7 +136,8 @@ class ClockFit:
             cut = residuals[len(residuals) // 2]
             ref, offset, slope = _line([(t, lag) for t, lag in points
                                         if lag - offset - slope * (t - ref) <= cut])
-        self._ref, self._fit_offset, self._drift = ref, offset, slope
+        self._ref, self._fit_offset, self._drift = ref, offset, max(-MAX_DRIFT,
+                                                                  min(MAX_DRIFT, slope))
 
     def stats(self) -> ClockStats:
         """Return the current offset, drift and arrival jitter."""

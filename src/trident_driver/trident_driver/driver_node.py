@@ -39,9 +39,10 @@ from trident_common.pulse import DISABLED_REASON, ESTOP_REASON, StatusEvent
 from trident_common.shutdown import init_keeping_context
 from trident_driver import cdr
 from trident_driver.clock import ClockFit
-from trident_driver.firmware import MAX_KD, MAX_KP
 from trident_driver.framing import Packet
 from trident_driver.messages import (
+    MAX_KD,
+    MAX_KP,
     Ack,
     Config,
     Disable,
@@ -117,6 +118,7 @@ class DriverNode(Node):
         self._fw_enabled = False
         self._estop = False  # latched on the host too, so it is reported while the link is down
         self._pending: dict[tuple[int, int], tuple[Future, float]] = {}
+        self._handshake_waiters: list[tuple[Future, float]] = []  # enable calls mid-handshake
         self._telemetry_mark = (time.monotonic(), 0)
         self._telemetry_rate = 0.0
         self._last_mismatch = ''
@@ -336,6 +338,8 @@ class DriverNode(Node):
 
     def _on_link_change(self, before: LinkState) -> None:
         state, log = self._session.state, self.get_logger()
+        if state is not LinkState.HANDSHAKE:
+            self._release_handshake_waiters()
         if state is LinkState.UP:
             fw = self._session.firmware
             assert fw is not None
@@ -442,7 +446,15 @@ class DriverNode(Node):
             if now > deadline:
                 future.set_result((False, NO_ACK))
                 del self._pending[key]
+        if any(now > deadline for _, deadline in self._handshake_waiters):
+            self._release_handshake_waiters()
         self._dispatch()
+
+    def _release_handshake_waiters(self) -> None:
+        waiters, self._handshake_waiters = self._handshake_waiters, []
+        for future, _ in waiters:
+            if not future.done():
+                future.set_result(None)
 
     def _dispatch(self) -> None:
         if self._session.state is not LinkState.UP or not self._fw_enabled:
@@ -502,6 +514,11 @@ class DriverNode(Node):
     async def _on_enable(self, request: SetBool.Request,
                          response: SetBool.Response) -> SetBool.Response:
         if request.data:
+            if self._session.state is LinkState.HANDSHAKE:
+                # The port just opened (a bringup that enables at once): wait for VERSION.
+                future = Future()
+                self._handshake_waiters.append((future, time.monotonic() + COMMAND_TIMEOUT))
+                await future
             if self._session.state is not LinkState.UP:
                 response.success, response.message = False, f'link down: {self._session.error}'
                 return response

@@ -13,6 +13,7 @@ from typing import ClassVar
 from trident_driver.framing import MAX_PAYLOAD, Packet, encode_frame
 
 PROTOCOL_VERSION = 1  # bump on any change of a layout or of a meaning in docs/protocol.md
+MAX_KP, MAX_KD = 20.0, 2.0  # GAINS ranges the firmware accepts [N*m/rad], [N*m*s/rad]
 
 
 class MsgType(enum.IntEnum):

@@ -187,7 +187,8 @@ void Firmware::handle_hello(const proto::Packet &p) {
   proto::Hello hello;
   if (!parse(p, &hello)) return nack(p, ErrorCode::kBadLength);
   proto::Version v;
-  v.firmware_build = TRIDENT_FW_BUILD;
+  v.protocol_version = protocol_version_;
+  v.firmware_build = build_;
   v.counts_per_rev = kCountsPerRev;
   v.joint_limit_lo = -ctrl_.joint_limit;
   v.joint_limit_hi = ctrl_.joint_limit;
@@ -196,11 +197,11 @@ void Firmware::handle_hello(const proto::Packet &p) {
   // A new session (or a refused one) starts from rest; gains and a latched ESTOP survive.
   safety_.disable();
   stop_pulse(AbortReason::kHello);
-  if (hello.protocol_version != proto::kProtocolVersion) {
+  if (hello.protocol_version != protocol_version_) {
     session_ = false;
     nack(p, ErrorCode::kVersionMismatch);
     log(LogLevel::kError, "HELLO speaks protocol %u, this firmware speaks %u: no session",
-        hello.protocol_version, proto::kProtocolVersion);
+        hello.protocol_version, protocol_version_);
     return;
   }
   session_ = true;
@@ -208,8 +209,8 @@ void Firmware::handle_hello(const proto::Packet &p) {
   telemetry_acc_ = 0;
   safety_.set_watchdog_ms(kDefaultWatchdogMs);
   last_fw_heartbeat_ms_ = ms_;
-  log(LogLevel::kInfo, "session open: protocol %u, build %lu", proto::kProtocolVersion,
-      static_cast<unsigned long>(TRIDENT_FW_BUILD));
+  log(LogLevel::kInfo, "session open: protocol %u, build %lu", protocol_version_,
+      static_cast<unsigned long>(build_));
 }
 
 void Firmware::handle_enable(const proto::Packet &p) {

@@ -52,6 +52,13 @@ class Firmware {
   ByteRing<kRxRing> &rx() { return rx_; }  // board pushes received bytes
   ByteRing<kTxRing> &tx() { return tx_; }  // board pops bytes to send
 
+  // Speak as another firmware would (the emulator's --protocol-version / --firmware-build,
+  // to test a version mismatch): what HELLO is checked against and VERSION reports.
+  void set_identity(uint16_t protocol_version, uint32_t build) {
+    protocol_version_ = protocol_version;
+    build_ = build;
+  }
+
   // For tests and the host program.
   bool session() const { return session_; }
   bool enabled() const { return safety_.enabled(); }
@@ -92,6 +99,8 @@ class Firmware {
   VelocityEstimator est_[2];
 
   std::atomic<bool> port_opened_{false};
+  uint16_t protocol_version_ = proto::kProtocolVersion;
+  uint32_t build_ = TRIDENT_FW_BUILD;
   bool session_ = false;
   uint16_t tx_seq_ = 0;
   uint16_t rx_errors_ = 0;

@@ -20,8 +20,11 @@ struct ControlParams {
   float kd = 0.1f;                 // [N*m*s/rad], MODEL.md
   float joint_limit = kPi / 2.0f;  // [rad], +-90 deg hardware range
   // A joint this far beyond the limit has left it: motors off. Covers PD overshoot at a 90 deg
-  // pulse without letting the links reach the mechanical stop at speed.
-  float limit_margin = 5.0f * kPi / 180.0f;  // [rad]
+  // pulse, short of the mechanical stop (100 deg). A trip inside an overshoot makes it worse: the
+  // motors coast, and the PD no longer brakes. On the trident_sim plant (trident_emulator, this
+  // core) the paper's vertical regime (90 deg, 1000 deg/s) overshoots to 98.3 deg; 5 deg tripped
+  // it, and the joint coasted on to 120 deg.
+  float limit_margin = 9.0f * kPi / 180.0f;  // [rad]
   float min_bus_voltage = 6.0f;    // [V], below this nothing is driven (3S LiPo is 9.0-12.6 V)
 };
 

@@ -52,7 +52,7 @@ class Rig:
         self.diag += [s for s in msg.status if s.hardware_id == self.link]
 
     def start_emulator(self, *flags: str):
-        self.emulator = self.processes.start('trident_driver', 'teensy_emulator', '--link',
+        self.emulator = self.processes.start('trident_emulator', 'teensy_emulator', '--link',
                                              self.link, '--verbose', *flags)
         assert self.wait(lambda: os.path.islink(self.link), 15.0), \
             self.processes.output(self.emulator)
@@ -391,8 +391,11 @@ def test_joint_states_are_stamped_by_the_firmware_clock_through_bursty_delivery(
     arrivals = [t for t, _ in window]
     gaps = [b - a for a, b in zip(arrivals, arrivals[1:], strict=False)]
     assert max(gaps) > 3e-3  # delivery really is bursty ...
-    off = [s for s in steps if abs(s - 1e-3) > 50e-6]
-    assert not off, (len(off), off[:10], rig.logs())  # ... the stamps are not
+    # ... the stamps are not: each step is the firmware's 1 ms +- 50 us, or a whole number of
+    # them where this probe's executor fell behind and DDS (keep-last) replaced samples.
+    off = [s for s in steps if round(s / 1e-3) < 1 or abs(s - round(s / 1e-3) * 1e-3) > 50e-6]
+    assert not off, (len(off), off[:10], rig.logs())
+    assert sum(abs(s - 1e-3) <= 50e-6 for s in steps) > 0.5 * len(steps)
     values = rig.wait_diag(lambda v: float(v['clock_jitter']) > 0.0)
     assert values['clock_resets'] == '0'
     assert abs(float(values['clock_drift_ppm'])) < 1000.0

@@ -11,10 +11,10 @@ import tty
 import pytest
 
 from trident_driver.framing import Deframer
-from trident_driver.messages import Hello, Telemetry, Version, decode, encode
+from trident_driver.messages import Hello, Log, Telemetry, Version, decode, encode
 
-EXE = pathlib.Path(__file__).resolve().parents[3] / 'install' / 'trident_driver' / 'lib' / \
-    'trident_driver' / 'teensy_emulator'
+EXE = pathlib.Path(__file__).resolve().parents[3] / 'install' / 'trident_emulator' / 'lib' / \
+    'trident_emulator' / 'teensy_emulator'
 
 
 def read_messages(fd, seconds):
@@ -33,9 +33,12 @@ def test_emulator_attaches_to_a_given_tty_and_speaks_the_protocol():
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         assert proc.stdout.readline().strip() == f'PTY {os.ttyname(slave)}'
+        assert select.select([master], [], [], 10.0)[0]
+        assert os.read(master, 1) == b'\x00'  # the leading delimiter after boot (section 1)
         os.write(master, b'\x00' + encode(Hello(), 0))
         messages, deframer = read_messages(master, 1.5)
-        assert isinstance(messages[0], Version)
+        assert isinstance(messages[0], Log) and b'trident fw ready' in messages[0].text
+        assert isinstance(messages[1], Version) and messages[1].firmware_build == 1
         telemetry = [m for m in messages if isinstance(m, Telemetry)]
         assert len(telemetry) > 100  # 200 Hz default, through 20-byte BLE chunks
         assert deframer.stats.errors == 0
@@ -68,7 +71,7 @@ def test_emulator_mocap_publishes_the_plants_head_markers_at_100_hz_in_wall_time
     frames = []
     node.create_subscription(MarkerSet, names.MOCAP_MARKERS, frames.append, qos.TELEMETRY)
     link = tmp_path / 'tty'
-    proc = processes.start('trident_driver', 'teensy_emulator', '--link', str(link), '--mocap')
+    proc = processes.start('trident_emulator', 'teensy_emulator', '--link', str(link), '--mocap')
     assert spin(executor, lambda: len(frames) >= 150, 20.0), processes.output(proc)
     received = time.time()
     assert link.is_symlink()  # the pty appears once the markers flow

@@ -1,10 +1,14 @@
 """``teensy_emulator``: the firmware on a pseudo-terminal, in real time, with fault injection.
 
 Creates a pty (printing ``PTY <path>``; with ``--link`` also a stable symlink to it, printing
-``LINK <path>``) or attaches to an existing tty, then runs :class:`~trident_driver.firmware.
-Firmware` at 1 kHz. It speaks only the serial protocol; with ``--mocap`` it also stands in
-for the Vicon bridge and publishes the plant's head markers (:mod:`~trident_driver.emulator_vicon`,
+``LINK <path>``) or attaches to an existing tty, then runs the firmware's C++ core
+(:class:`~trident_emulator.board.Board`, the code the Teensy runs) at 1 kHz against the
+trident_sim plant. It speaks only the serial protocol; with ``--mocap`` it also stands in for
+the Vicon bridge and publishes the plant's head markers (:mod:`~trident_emulator.emulator_vicon`,
 the only part that uses rclpy).
+
+The firmware clock is wall time: ticks that a starved process missed are caught up (each with
+its own due time), and host bytes are fed before every tick, as the board's loop() does.
 """
 from __future__ import annotations
 
@@ -21,9 +25,10 @@ import time
 import tty
 
 from trident_common import names
-from trident_driver.firmware import TICK, Firmware, FirmwareSpec
 from trident_driver.framing import Deframer, cobs_decode, cobs_encode, decode_frame
 from trident_driver.messages import MESSAGES, PROTOCOL_VERSION, MsgType, decode
+from trident_emulator.board import TICK, Board
+from trident_emulator.core import CoreLoadError, FirmwareCore
 from trident_sim.params import ParamError, load_params
 from trident_sim.plant import HybridPlant
 
@@ -103,10 +108,11 @@ class Terminal:
 class Emulator:
     """Real-time loop: read host bytes, tick the firmware at 1 kHz, write with faults."""
 
-    def __init__(self, firmware: Firmware, terminal: Terminal, faults: Faults,
+    def __init__(self, board: Board, terminal: Terminal, faults: Faults,
                  seed: int = 0, verbose: bool = False,
                  observer: TickObserver | None = None) -> None:
-        self.firmware = firmware
+        self.board = board
+        self._inbound = b''  # read from the host, not yet taken by the firmware's rx ring
         self.observer = observer
         self.verbose = verbose
         self.terminal = terminal
@@ -118,6 +124,7 @@ class Emulator:
         self.overruns = 0
         self.running = True
         self._session_t0: float | None = None
+        self._start = time.monotonic()  # [s] firmware clock zero (boot)
         self._next_garbage = 0.0
         self._next_chunk = 0.0
         self._stall_until = 0.0
@@ -132,7 +139,7 @@ class Emulator:
 
     def run(self, duration: float = 0.0) -> None:
         """Run until stopped (or for ``duration`` seconds when > 0)."""
-        start = next_tick = time.monotonic()
+        start = next_tick = self._start = time.monotonic()
         while self.running and not (duration and time.monotonic() - start > duration):
             now = time.monotonic()
             self._scheduled_faults(now)
@@ -144,50 +151,54 @@ class Emulator:
                 timeout = min(timeout, self._hold_until - now)
             if want_write and self.faults.chunk_size:
                 timeout = min(timeout, max(0.0, self._next_chunk - now))
-            readable, writable, _ = select.select(
-                [] if stalled else [self.terminal.fd],
-                [self.terminal.fd] if want_write else [], [], timeout)
-            if readable:
-                self._read()
+            # Host bytes are only looked at in a tick (the firmware reads its rx ring there).
+            select.select([], [self.terminal.fd] if want_write else [], [], timeout)
             now = time.monotonic()
             if now - next_tick > OVERRUN:
                 self.overruns += 1
                 next_tick = now
-            while now >= next_tick:
-                self._tick(next_tick)
-                self._queue(self.firmware.take_output(), now)
+            while now >= next_tick and self.running:
+                if not stalled:
+                    self._feed()
+                self._tick(next_tick, start)
+                self._queue(self.board.take_frames(), now)
                 next_tick += TICK
-            if self.firmware.session and self._session_t0 is None:
+            if self.board.session and self._session_t0 is None:
                 self._session_t0 = now
             if not stalled and now >= self._hold_until:
                 self._write(now)
 
-    def _tick(self, due: float) -> None:
-        self.firmware.tick()
+    def _tick(self, due: float, start: float) -> None:
+        """One firmware tick whose clock reads the wall time it was due at."""
+        self.board.tick(round((due - start) * 1e6))
         if self.observer is not None:
-            self.observer(self.firmware.plant, due)
+            self.observer(self.board.plant, due)
 
-    def _read(self) -> None:
-        try:
-            data = os.read(self.terminal.fd, 4096)
-        except BlockingIOError:
-            return
-        except OSError as err:  # attached device gone
-            print(f'read failed: {err}', file=sys.stderr, flush=True)
-            self.running = False
-            return
-        errors = self.deframer.stats.errors
-        for packet in self.deframer.feed(data):
-            if self.verbose and packet.msg_type != MsgType.HEARTBEAT:
-                name = MsgType(packet.msg_type).name if packet.msg_type in MESSAGES else '?'
-                print(f'rx {name} seq {packet.seq}', file=sys.stderr, flush=True)
-            self.firmware.receive(packet)
-        for _ in range(self.deframer.stats.errors - errors):
-            self.firmware.rx_error()
+    def _feed(self) -> None:
+        """Give the firmware what its rx ring takes; the pty holds the rest (flow control)."""
+        if not self._inbound:
+            try:
+                self._inbound = os.read(self.terminal.fd, 4096)
+            except BlockingIOError:
+                return
+            except OSError as err:  # attached device gone
+                print(f'read failed: {err}', file=sys.stderr, flush=True)
+                self.running = False
+                return
+        taken = self.board.core.feed(self._inbound)
+        if self.verbose:
+            for packet in self.deframer.feed(self._inbound[:taken]):
+                if packet.msg_type != MsgType.HEARTBEAT:
+                    name = MsgType(packet.msg_type).name if packet.msg_type in MESSAGES else '?'
+                    print(f'rx {name} seq {packet.seq}', file=sys.stderr, flush=True)
+        self._inbound = self._inbound[taken:]
 
     def _queue(self, frames: list[bytes], now: float) -> None:
         f = self.faults
         for frame in frames:
+            if len(frame) == 1:  # a bare delimiter (after boot or a reopen): nothing to damage
+                self.backlog += frame
+                continue
             if self._ack_drops and self._drop_ack(frame):
                 continue
             if f.corrupt_rate and self.rng.random() < f.corrupt_rate:
@@ -265,13 +276,18 @@ class Emulator:
         self.terminal.close()
         self.backlog.clear()
         self.deframer.reset()
-        end = time.monotonic() + duration
-        while time.monotonic() < end:
-            self._tick(time.monotonic())
-            self.firmware.take_output()
-            time.sleep(TICK)
+        self._inbound = b''
+        now = next_tick = time.monotonic()
+        end = now + duration
+        while now < end and self.running:
+            while now >= next_tick:
+                self._tick(next_tick, self._start)
+                self.board.drop_output()
+                next_tick += TICK
+            time.sleep(max(0.0, next_tick - time.monotonic()))
+            now = time.monotonic()
         self.terminal.open()
-        self.backlog += b'\x00'  # leading delimiter after (re)appearing
+        self.board.core.port_opened()  # its next tick sends the leading delimiter
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -321,8 +337,13 @@ def main(args: list[str] | None = None) -> int:
     except ParamError as err:
         print(f'teensy_emulator: {err}', file=sys.stderr)
         return 2
-    firmware = Firmware(params, FirmwareSpec(protocol_version=opts.protocol_version,
-                                             firmware_build=opts.firmware_build))
+    try:
+        core = FirmwareCore()
+    except CoreLoadError as err:
+        print(f'teensy_emulator: {err}', file=sys.stderr)
+        return 2
+    core.set_identity(opts.protocol_version, opts.firmware_build)
+    board = Board(params, core)
     chunk = opts.chunk_size or (20 if opts.ble else 0)  # BLE UART MTU payload [bytes]
     faults = Faults(opts.drop_rate, opts.corrupt_rate, opts.truncate_rate, opts.garbage_every,
                     opts.garbage_bytes, chunk, opts.chunk_interval, opts.stall_at,
@@ -330,7 +351,7 @@ def main(args: list[str] | None = None) -> int:
                     tuple(opts.drop_ack), opts.burst_max)
     vicon = None
     if opts.mocap:  # before the pty appears, so a ready link means the markers are flowing
-        from trident_driver.emulator_vicon import ViconStandIn  # rclpy only when asked
+        from trident_emulator.emulator_vicon import ViconStandIn  # rclpy only when asked
         vicon = ViconStandIn()
         print(f'MOCAP {names.MOCAP_MARKERS}', flush=True)
     terminal = Terminal(opts.link, opts.attach)
@@ -341,7 +362,7 @@ def main(args: list[str] | None = None) -> int:
         if vicon is not None:
             vicon.close()
         return 2
-    emulator = Emulator(firmware, terminal, faults, opts.seed, opts.verbose,
+    emulator = Emulator(board, terminal, faults, opts.seed, opts.verbose,
                         vicon.on_tick if vicon else None)
 
     def stop(_sig: int, _frame: object) -> None:

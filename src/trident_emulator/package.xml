@@ -1,0 +1,25 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>trident_emulator</name>
+  <version>0.1.0</version>
+  <description>teensy_emulator: the Teensy firmware core (C++, loaded through its C ABI) on a pseudo-terminal, driving the trident_sim plant, with fault injection and a Vicon stand-in.</description>
+  <maintainer email="trident@example.com">Trident maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <!-- setup.py builds firmware/trident_teensy's libtrident_fw.so with make and g++ -->
+  <buildtool_depend>make</buildtool_depend>
+  <build_depend>gcc</build_depend>
+  <depend>rclpy</depend>
+  <depend>trident_msgs</depend>
+  <depend>trident_common</depend>
+  <depend>trident_driver</depend>
+  <depend>trident_sim</depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,1 @@
+"""The Teensy emulator: the real firmware core (C ABI) on a pty, driving the sim plant."""
