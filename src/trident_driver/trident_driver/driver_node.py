@@ -241,6 +241,14 @@ class DriverNode(Node):
                 except Exception as err:  # noqa: BLE001 - see the docstring
                     self._inbox.append(HandlerFailure(packet, f'{type(err).__name__}: {err}'))
                     wake = True
+            # The heartbeat rides on the telemetry stream too: a starved executor (its timer
+            # is the other sender) must not let the firmware's 250 ms watchdog trip.
+            beat = self._session.heartbeat(time.monotonic())
+        if beat:
+            try:
+                self._transport.write(beat)
+            except TransportError:
+                pass  # the executor's next tick reports a port that cannot be written
         if wake:
             self._guard.trigger()
 
@@ -579,6 +587,7 @@ class DriverNode(Node):
         self._ros_offset = self._ros_minus_monotonic()  # follows NTP slewing the system clock
         with self._lock:
             clock = self._clock_fit.stats()
+            heartbeat_gap, self._session.heartbeat_max_gap = self._session.heartbeat_max_gap, 0.0
         stats, framing = self._session.stats, self._transport.deframer.stats
         t0, n0 = self._telemetry_mark
         self._telemetry_rate = (stats.telemetry - n0) / max(now - t0, 1e-9)
@@ -607,6 +616,7 @@ class DriverNode(Node):
             'write_errors': self._transport.write_errors, 'pulses_queued': len(self._pulses),
             'reader_scheduling': self._transport.priority_status,
             'handler_errors': self._handler_errors,
+            'heartbeat_max_gap': f'{heartbeat_gap:.3f}',
             'clock_offset': f'{clock.offset:.6f}', 'clock_drift_ppm': f'{clock.drift * 1e6:.2f}',
             'clock_jitter': f'{clock.jitter:.6f}', 'clock_delay': f'{clock.delay:.6f}',
             'clock_resets': clock.resets,

@@ -99,6 +99,8 @@ class HostSession:
     _rx_seq: int | None = None
     _next_hello: float = 0.0
     _next_heartbeat: float = 0.0
+    _last_heartbeat: float | None = None
+    heartbeat_max_gap: float = 0.0  # [s] longest time between two heartbeats (reset by reader)
 
     def frame(self, message: Message) -> bytes:
         """Return the wire frame of ``message`` with the next host sequence number."""
@@ -159,6 +161,7 @@ class HostSession:
         self.error = ''
         self.stats.handshakes += 1
         self._next_heartbeat = now
+        self._last_heartbeat = None
 
     def poll(self, now: float) -> tuple[bytes, bool]:
         """Return (frames due now, whether the link was just lost by timeout)."""
@@ -175,10 +178,17 @@ class HostSession:
             period = self.mismatch_retry if self.state is LinkState.MISMATCH else self.hello_period
             self._next_hello = now + period
             out += self.frame(Hello())
-        if self.state is LinkState.UP and now >= self._next_heartbeat:
-            self._next_heartbeat = now + self.heartbeat_period
-            out += self.frame(Heartbeat(int(now * 1000.0) & 0xFFFFFFFF))
-        return out, lost
+        return out + self.heartbeat(now), lost
+
+    def heartbeat(self, now: float) -> bytes:
+        """Return the HEARTBEAT frame if one is due now (link up), else nothing."""
+        if self.state is not LinkState.UP or now < self._next_heartbeat:
+            return b''
+        self._next_heartbeat = now + self.heartbeat_period
+        if self._last_heartbeat is not None:
+            self.heartbeat_max_gap = max(self.heartbeat_max_gap, now - self._last_heartbeat)
+        self._last_heartbeat = now
+        return self.frame(Heartbeat(int(now * 1000.0) & 0xFFFFFFFF))
 
     def last_frame_age(self, now: float) -> float:
         """Return the time since the last valid frame [s] (inf before any)."""

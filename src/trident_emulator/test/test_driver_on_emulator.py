@@ -342,17 +342,22 @@ def test_gains_and_rate_are_validated_parameters_applied_to_the_firmware(rig):
     assert values['link_state'] == 'up'
 
 
-def test_an_exception_in_packet_handling_is_reported_and_the_reader_goes_on(
-        rig, rclpy_context):
-    """A handler bug injected into the in-process driver costs one packet, not the reader."""
+def in_process_driver(rig, context):
+    """Return a driver_node in this process on the rig's link, spun by the rig's executor."""
     from rclpy.parameter import Parameter
 
     from trident_driver.driver_node import DriverNode
 
-    rig.start_emulator()
-    driver = DriverNode(context=rclpy_context,
-                        parameter_overrides=[Parameter('port', value=rig.link)])
+    driver = DriverNode(context=context, parameter_overrides=[Parameter('port', value=rig.link)])
     rig.executor.add_node(driver)
+    return driver
+
+
+def test_an_exception_in_packet_handling_is_reported_and_the_reader_goes_on(
+        rig, rclpy_context):
+    """A handler bug injected into the in-process driver costs one packet, not the reader."""
+    rig.start_emulator()
+    driver = in_process_driver(rig, rclpy_context)
     receive = driver._session.receive
     calls = []
 
@@ -400,3 +405,29 @@ def test_joint_states_are_stamped_by_the_firmware_clock_through_bursty_delivery(
     assert values['clock_resets'] == '0'
     assert abs(float(values['clock_drift_ppm'])) < 1000.0
     assert float(values['clock_jitter']) > 1e-3  # arrivals off by milliseconds
+
+
+def test_a_starved_executor_does_not_let_the_firmware_watchdog_trip(rig, rclpy_context):
+    """Defect 8: the heartbeat must not depend on the executor (its timer is one sender)."""
+    rig.start_emulator()
+    driver = in_process_driver(rig, rclpy_context)
+    try:
+        rig.wait_joints()
+        response = rig.enable()
+        assert response.success, response.message
+        assert rig.wait(lambda: rig.motor and rig.motor[-1].enabled, 5.0)
+        time.sleep(1.0)  # the starvation under test: nothing spins the driver's executor
+        end = time.time()
+        n = len(rig.motor)  # what came before; the starvation's samples are still queued
+
+        def stamp(m):
+            return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+
+        assert rig.wait(lambda: stamp(rig.motor[-1]) > end + 0.3, 10.0)
+        assert len(rig.motor) - n > 200  # the starvation's samples and those after it
+        assert all(m.enabled for m in rig.motor[n:])  # the firmware kept the motors on
+        values = rig.wait_diag(lambda v: v['link_state'] == 'up')
+        assert float(values['heartbeat_max_gap']) < 0.25
+    finally:
+        rig.executor.remove_node(driver)
+        driver.destroy_node()
