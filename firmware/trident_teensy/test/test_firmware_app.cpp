@@ -80,7 +80,7 @@ TEST(hello_answers_version_and_opens_a_session) {
   l.open_session();
   const auto v = l.all<Version>();
   CHECK_EQ(v.size(), 1u);
-  CHECK_EQ(v[0].protocol_version, 1);
+  CHECK_EQ(v[0].protocol_version, 2);
   CHECK_EQ(v[0].counts_per_rev, 909.72f);
   CHECK_EQ(v[0].joint_limit_hi, kPi / 2);
   CHECK_EQ(v[0].joint_limit_lo, -kPi / 2);
@@ -94,12 +94,12 @@ TEST(hello_with_another_version_is_nacked_and_closes_the_session) {
   FwLink l;
   l.open_session();
   Hello h;
-  h.protocol_version = 2;
+  h.protocol_version = 1;  // the previous version
   const uint16_t s = l.exchange(h);
   CHECK_EQ(l.nack_of(s), static_cast<int>(ErrorCode::kVersionMismatch));
   CHECK_EQ(l.all<Version>().size(), 2u);  // VERSION is always sent
   CHECK(!l.fw.session());
-  CHECK(l.any_log_contains("protocol 2"));
+  CHECK(l.any_log_contains("HELLO speaks protocol 1"));
 }
 
 TEST(telemetry_runs_at_200_hz_by_default_and_heartbeat_at_10_hz) {
@@ -278,6 +278,26 @@ TEST(watchdog_trips_exactly_after_the_configured_period) {
   CHECK(!l.fw.enabled());
 }
 
+TEST(refused_commands_do_not_feed_the_watchdog) {
+  FwLink l;
+  l.open_session();
+  Config c;
+  c.watchdog_ms = 100;
+  l.send(c);
+  l.send(Enable{});
+  l.tick();  // the watchdog is fed now
+  Gains bad;
+  bad.kp = 100.0f;  // above the 20 N*m/rad range: NACK BAD_VALUE
+  for (int i = 0; i < 10; ++i) {
+    const uint16_t s = l.send(bad);
+    l.tick(10);
+    CHECK_EQ(l.nack_of(s), static_cast<int>(ErrorCode::kBadValue));
+  }
+  l.tick(2);
+  CHECK(!l.fw.enabled());  // tripped at 100 ms although a valid packet came every 10 ms
+  CHECK((l.fw.flags() & kFlagWatchdog) != 0);
+}
+
 TEST(estop_latches_refuses_pulses_and_enable_clears_it) {
   FwLink l;
   l.open_session();
@@ -327,6 +347,7 @@ TEST(joint_leaving_its_limit_stops_the_motors_and_logs_which_joint) {
   CHECK(l.any_log_contains("left its limit"));
   CHECK((l.fw.flags() & kFlagJointLimit) != 0);
   CHECK_EQ(l.last<PulseEventMsg>().phase, static_cast<uint8_t>(Phase::kAborted));
+  CHECK_EQ(l.last<PulseEventMsg>().reason, static_cast<uint8_t>(AbortReason::kJointLimit));
   const uint16_t s = l.exchange(Enable{});
   CHECK_EQ(l.nack_of(s), static_cast<int>(ErrorCode::kBadValue));
   CHECK(l.any_log_contains("ENABLE refused: joint 2"));

@@ -203,7 +203,7 @@ def test_fw_host_handshakes_streams_1khz_telemetry_and_runs_a_pulse_with_the_pyt
     peer.send(Hello())
     assert peer.wait_for(lambda: peer.of(Version), 3.0), fw_host.output()
     version = peer.of(Version)[0]
-    assert version.protocol_version == 1
+    assert version.protocol_version == 2
     assert version.counts_per_rev == pytest.approx(909.72, abs=1e-3)
     assert version.joint_limit_hi == pytest.approx(math.pi / 2)
 
@@ -240,11 +240,11 @@ def test_fw_host_handshakes_streams_1khz_telemetry_and_runs_a_pulse_with_the_pyt
     assert max(t.count2 for t in during) > 50
     assert during[-1].rx_errors == 1
 
-    mismatch_seq = peer.send(Hello(protocol_version=2))
+    mismatch_seq = peer.send(Hello(protocol_version=1))
     assert peer.wait_for(lambda: peer.of(Nack), 2.0)
     nack = peer.of(Nack)[-1]
     assert (nack.nacked_seq, nack.error) == (mismatch_seq, ErrorCode.VERSION_MISMATCH)
-    assert 'protocol 2' in fw_host.output()
+    assert 'HELLO speaks protocol 1' in fw_host.output()
 
 
 def test_fw_host_answers_every_frame_of_a_flood_it_cannot_keep_up_with(fw_host: FwHost):

@@ -1,5 +1,8 @@
-"""The Python codec against docs/protocol_vectors.txt (the vectors themselves are checked
-against docs/protocol.md, independently of this codec, in test_protocol_spec.py)."""
+"""The Python codec against docs/protocol_vectors.txt.
+
+The vectors themselves are checked against docs/protocol.md, independently of this codec, in
+tests/conformance/test_vectors_against_spec.py.
+"""
 from __future__ import annotations
 
 import pathlib

@@ -246,7 +246,7 @@ class DriverNode(Node):
             beat = self._session.heartbeat(time.monotonic())
         if beat:
             try:
-                self._transport.write(beat)
+                self._transport.write(beat, timeout=0.0)  # never block the reader
             except TransportError:
                 pass  # the executor's next tick reports a port that cannot be written
         if wake:

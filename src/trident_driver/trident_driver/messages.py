@@ -12,7 +12,7 @@ from typing import ClassVar
 
 from trident_driver.framing import MAX_PAYLOAD, Packet, encode_frame
 
-PROTOCOL_VERSION = 1  # bump on any change of a layout or of a meaning in docs/protocol.md
+PROTOCOL_VERSION = 2  # bump on any change of a layout or of a meaning in docs/protocol.md
 MAX_KP, MAX_KD = 20.0, 2.0  # GAINS ranges the firmware accepts [N*m/rad], [N*m*s/rad]
 
 
@@ -55,6 +55,8 @@ class AbortReason(enum.IntEnum):
     DISABLED = 2
     WATCHDOG = 3
     HELLO = 4
+    JOINT_LIMIT = 5  # protocol 2: a joint left its limit
+    DRIVER_FAULT = 6  # protocol 2: a motor driver reported a fault
 
 
 class ErrorCode(enum.IntEnum):

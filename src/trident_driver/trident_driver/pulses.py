@@ -38,6 +38,8 @@ _ABORT_TEXT = {
     AbortReason.DISABLED: 'motors disabled',
     AbortReason.WATCHDOG: 'firmware heartbeat watchdog tripped (no host frame for 250 ms)',
     AbortReason.HELLO: 'firmware session restarted',
+    AbortReason.JOINT_LIMIT: 'a joint left its limit (firmware trip)',
+    AbortReason.DRIVER_FAULT: 'motor driver fault (overcurrent or overtemperature)',
 }
 
 

@@ -111,8 +111,10 @@ class SerialTransport:
         """Return True while the port is open."""
         return self._serial is not None
 
-    def write(self, data: bytes) -> None:
-        """Write ``data`` to the open port within the write timeout.
+    def write(self, data: bytes, timeout: float | None = None) -> None:
+        """Write ``data`` to the open port within ``timeout`` (default: the write timeout).
+
+        ``timeout=0`` never waits: the reader thread's heartbeat must not block reading.
 
         A timeout (the device is not reading) is not a disconnect: the port stays open and the
         next write starts with a delimiter if a frame was cut. Serial.write is not used because
@@ -120,32 +122,39 @@ class SerialTransport:
 
         :raises TransportError: if the port is not open, the write fails or times out.
         """
-        with self._lock:
-            port = self._serial
-            if port is None:
-                raise TransportError('serial port not open')
-            if self._cut_frame:
-                data = b'\x00' + data
-            view = memoryview(data)
-            deadline = time.monotonic() + self.write_timeout
-            while view:
-                try:
-                    view = view[os.write(port.fd, view):]
-                except BlockingIOError:
-                    pass
-                except OSError as err:
-                    self.write_errors += 1
-                    self._broken = f'write failed: {err}'
-                    raise TransportError(f'write to {self.path} failed: {err}') from None
-                left = deadline - time.monotonic()
-                if view and left <= 0.0:
-                    self.write_errors += 1
-                    self._cut_frame = len(view) < len(data)
-                    raise TransportError(f'write to {self.path} timed out '
-                                         f'({len(data) - len(view)}/{len(data)} bytes)')
-                if view:
-                    select.select([], [port.fd], [], left)
-            self._cut_frame = False
+        if not self._lock.acquire(blocking=timeout != 0.0):
+            raise TransportError(f'write to {self.path} skipped: another write is waiting')
+        try:
+            self._write_locked(data, timeout)
+        finally:
+            self._lock.release()
+
+    def _write_locked(self, data: bytes, timeout: float | None) -> None:
+        port = self._serial
+        if port is None:
+            raise TransportError('serial port not open')
+        if self._cut_frame:
+            data = b'\x00' + data
+        view = memoryview(data)
+        deadline = time.monotonic() + (self.write_timeout if timeout is None else timeout)
+        while view:
+            try:
+                view = view[os.write(port.fd, view):]
+            except BlockingIOError:
+                pass
+            except OSError as err:
+                self.write_errors += 1
+                self._broken = f'write failed: {err}'
+                raise TransportError(f'write to {self.path} failed: {err}') from None
+            left = deadline - time.monotonic()
+            if view and left <= 0.0:
+                self.write_errors += 1
+                self._cut_frame = len(view) < len(data)
+                raise TransportError(f'write to {self.path} timed out '
+                                     f'({len(data) - len(view)}/{len(data)} bytes)')
+            if view:
+                select.select([], [port.fd], [], left)
+        self._cut_frame = False
 
     def _post(self, event: PortEvent) -> None:
         self.events.put(event)

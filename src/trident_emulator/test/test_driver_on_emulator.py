@@ -143,7 +143,7 @@ def test_enabled_driver_runs_pulses_and_joint_states_follow_the_command(rig):
     assert max(abs(e) for _, m in rig.joints[start:] for e in m.effort) > 0.01
     assert rig.motor[-1].enabled and 10.0 < rig.motor[-1].bus_voltage <= 11.0
     values = rig.wait_diag(lambda v: v['motors_enabled'] == 'True')
-    assert values['link_state'] == 'up' and values['firmware_version'] == 'protocol 1 build 1'
+    assert values['link_state'] == 'up' and values['firmware_version'] == 'protocol 2 build 1'
     assert 100.0 < float(values['telemetry_rate']) < 220.0  # 200 Hz set; the shared CI box lags
     assert values['crc_errors'] == '0' and values['sequence_gaps'] == '0'
     assert values['firmware_rx_errors'] == '0'  # every host frame reached the firmware intact
@@ -297,15 +297,15 @@ def test_ble_sized_fragments_lose_nothing_and_pulses_complete(rig):
 
 
 def test_version_mismatch_is_refused_with_a_clear_message(rig):
-    rig.start_emulator('--protocol-version', '2')
+    rig.start_emulator('--protocol-version', '1')
     rig.start_driver()
     values = rig.wait_diag(lambda v: v['link_state'] == 'version mismatch', 20.0)
     status = rig.diag[-1]
     assert status.level == DiagnosticStatus.ERROR
-    assert 'firmware speaks protocol version 2, this driver speaks 1' in status.message
+    assert 'firmware speaks protocol version 1, this driver speaks 2' in status.message
     assert values['firmware_version'] == 'unknown'
     response = rig.enable()
-    assert not response.success and 'protocol version 2' in response.message
+    assert not response.success and 'protocol version 1' in response.message
     assert rig.joints == []
     assert 'refusing the firmware' in rig.processes.output(rig.driver)
 

@@ -12,7 +12,7 @@ using proto::MsgType;
 
 namespace {
 
-// No-load speed at the supply voltage, the host's pulse limit (protocol.md: 78.71 rad/s).
+// OMEGA_MAX (protocol.md 3): no-load speed at the supply voltage, binary32 0x429D6DBF.
 constexpr float kOmegaMax = 410.0f * 2.0f * kPi / 60.0f * 11.0f / 6.0f;
 constexpr float kRestMax = 60.0f;  // [s]
 constexpr float kKpMax = 20.0f;    // [N*m/rad], protocol.md GAINS range
@@ -139,14 +139,17 @@ template <class M> bool parse(const proto::Packet &p, M *msg) {
 }
 
 void Firmware::handle(const proto::Packet &p) {
-  safety_.feed(ms_);  // any valid host packet feeds the watchdog
+  // Only packets the firmware accepts feed the watchdog (protocol.md 3, "Watchdog"): a
+  // HEARTBEAT or HELLO of the right length and matching version, or a command it ACKs. A
+  // stream of junk, NACKed or of firmware->host types, must not keep the motors enabled.
   switch (static_cast<MsgType>(p.type)) {
     case MsgType::kHello:
       handle_hello(p);
       return;
     case MsgType::kHeartbeat: {
       proto::Heartbeat hb;
-      if (!parse(p, &hb)) nack(p, ErrorCode::kBadLength);
+      if (!parse(p, &hb)) return nack(p, ErrorCode::kBadLength);
+      safety_.feed(ms_);
       return;  // never answered
     }
     case MsgType::kEnable:
@@ -205,6 +208,7 @@ void Firmware::handle_hello(const proto::Packet &p) {
     return;
   }
   session_ = true;
+  safety_.feed(ms_);
   rate_hz_ = kDefaultRateHz;
   telemetry_acc_ = 0;
   safety_.set_watchdog_ms(kDefaultWatchdogMs);
@@ -293,8 +297,7 @@ void Firmware::report_trip(Trip trip) {
           static_cast<unsigned long>(safety_.watchdog_ms()));
       break;
     case Trip::kJointLimit: {
-      // The protocol has no JOINT_LIMIT abort reason: DISABLED, and this LOG says why.
-      stop_pulse(AbortReason::kDisabled);
+      stop_pulse(AbortReason::kJointLimit);
       const int j = worst_joint();
       char at[24];
       char lim[24];
@@ -305,7 +308,7 @@ void Firmware::report_trip(Trip trip) {
       break;
     }
     case Trip::kDriverFault:
-      stop_pulse(AbortReason::kDisabled);
+      stop_pulse(AbortReason::kDriverFault);
       log(LogLevel::kError, "motor driver fault (overcurrent or overtemperature): motors "
           "disabled");
       break;
@@ -347,6 +350,7 @@ template <class M> void Firmware::send(const M &msg) {
 }
 
 void Firmware::ack(const proto::Packet &p) {
+  safety_.feed(ms_);  // an accepted command
   proto::Ack a;
   a.acked_type = p.type;
   a.acked_seq = p.seq;

@@ -1,4 +1,4 @@
-// Trident serial protocol v1 (docs/protocol.md): packet framing, the
+// Trident serial protocol v2 (docs/protocol.md): packet framing, the
 // streaming deframer, and every message layout. The driver's protocol_vectors.txt is the judge.
 #pragma once
 
@@ -9,7 +9,7 @@
 namespace trident {
 namespace proto {
 
-constexpr uint16_t kProtocolVersion = 1;
+constexpr uint16_t kProtocolVersion = 2;
 constexpr size_t kHeaderSize = 3;  // msg_type u8 + seq u16
 constexpr size_t kCrcSize = 2;
 constexpr size_t kMaxPayload = 240;
@@ -36,7 +36,15 @@ enum class MsgType : uint8_t {
   kLog = 0x86,
 };
 
-enum class AbortReason : uint8_t { kNone = 0, kEstop = 1, kDisabled = 2, kWatchdog = 3, kHello = 4 };
+enum class AbortReason : uint8_t {
+  kNone = 0,
+  kEstop = 1,
+  kDisabled = 2,
+  kWatchdog = 3,
+  kHello = 4,
+  kJointLimit = 5,   // protocol 2: a joint left its limit
+  kDriverFault = 6,  // protocol 2: a motor driver reported a fault
+};
 
 enum class ErrorCode : uint8_t {
   kUnknownType = 1,

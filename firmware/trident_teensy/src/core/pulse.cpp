@@ -15,8 +15,9 @@ const char *pulse_reject_reason(const PulseSpec &spec, const PulseLimits &limits
   if (spec.omega_c == 0.0f) {
     return "omega_c is 0: its sign sets the direction";
   }
-  // One float ulp of slack: the host validated the double, the wire rounded it to binary32.
-  const float omega_max = limits.omega_max * (1.0f + 1e-6f);
+  // Exact, on the binary32 values (protocol.md 3): a double the host validated against the
+  // no-load speed rounds to at most OMEGA_MAX (0x429D6DBF), so no slack is needed.
+  const float omega_max = limits.omega_max;
   if (std::fabs(spec.omega_c) > omega_max) {
     return "|omega_c| exceeds the motor no-load speed";
   }
