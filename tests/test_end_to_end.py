@@ -79,6 +79,10 @@ def assert_disabled_while_backend_ran(motor_states: list) -> None:
 def start_bringup(processes, tmp_path, *args):
     proc = processes.start('trident_bringup', 'bringup', '--record', '--bag',
                            str(tmp_path / 'bag'), '--log-dir', str(tmp_path / 'logs'), *args)
+    deadline = time.monotonic() + 60.0  # the driver takes commands once bringup activated it
+    while 'bringup: running' not in processes.output(proc) and time.monotonic() < deadline:
+        assert proc.poll() is None, processes.output(proc)
+        time.sleep(0.1)
     print(set_motors(True, timeout=40.0))
     log = tmp_path / 'logs' / 'record.log'
     deadline = time.monotonic() + 30.0

@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <depend>rclpy</depend>
+  <depend>lifecycle_msgs</depend>
   <depend>trident_msgs</depend>
   <depend>trident_common</depend>
   <depend>trident_sim</depend>

@@ -1,8 +1,9 @@
 """``bringup --backend sim|robot|emulator [--record]``: the launch file's node set, no ros2 launch.
 
-Starts the processes of :func:`trident_bringup.description.describe` and runs until Ctrl-C or
-SIGTERM; then disables the motors (``/trident/enable`` false), stops the nodes and the recorder
-last, and leaves nothing running.
+Starts the processes of :func:`trident_bringup.description.describe`, brings the managed driver
+up (lifecycle configure, activate) and runs until Ctrl-C or SIGTERM; then disables the motors
+(``/trident/enable`` false), takes the driver down (deactivate, cleanup: motors off, port
+closed), stops the nodes and the recorder last, and leaves nothing running.
 """
 from __future__ import annotations
 
@@ -20,7 +21,8 @@ from trident_bringup.description import (
     published_topics,
 )
 from trident_bringup.launcher import Bringup, LaunchError
-from trident_bringup.motors import other_backend, set_motors
+from trident_bringup.lifecycle import LifecycleError, change_state, managed
+from trident_bringup.motors import MotorCommandError, other_backend, set_motors
 from trident_bringup.readiness import wait_for_subscriber
 
 RECORDER_WAIT = 30.0  # [s] for the recorder to subscribe to every bringup topic
@@ -52,12 +54,23 @@ def disable_motors() -> str:
     return 'motors: ' + set_motors(False, timeout=5.0)
 
 
+def take_down(nodes: list[str]) -> str:
+    """Disable the motors, then deactivate and clean up the managed nodes."""
+    try:
+        text = [disable_motors()]
+    except MotorCommandError as exc:  # deactivate disables them too
+        text = [f'could not disable the motors: {exc}']
+    for name in nodes:
+        text.append('lifecycle: ' + change_state(name, ['deactivate', 'cleanup']))
+    return '\n'.join(text)
+
+
 def main(args: list[str] | None = None) -> int:
     """Run the bringup until Ctrl-C / SIGTERM."""
     ns = build_parser().parse_args(sys.argv[1:] if args is None else args)
     try:
         options = options_from_args(ns)
-        specs = describe(options)
+        specs, lifecycle_nodes = managed(describe(options))
     except DescriptionError as exc:
         print(f'bringup: {exc}', file=sys.stderr)
         return 2
@@ -67,12 +80,17 @@ def main(args: list[str] | None = None) -> int:
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    bringup = Bringup(specs, log_dir=ns.log_dir, disable_motors=disable_motors,
+    bringup = Bringup(specs, log_dir=ns.log_dir,
+                      disable_motors=lambda: take_down(lifecycle_nodes),
                       report=lambda text: print(text, flush=True))
     try:
         bringup.start()
-    except LaunchError as exc:
+        for name in lifecycle_nodes:
+            print('bringup: lifecycle: ' + change_state(name, ['configure', 'activate']),
+                  flush=True)
+    except (LaunchError, LifecycleError) as exc:
         print(f'bringup: {exc}', file=sys.stderr)
+        bringup.stop()
         return 1
     if ns.record:
         missing = wait_for_subscriber('trident_recorder', published_topics(options),

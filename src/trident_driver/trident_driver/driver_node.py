@@ -27,7 +27,7 @@ import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
@@ -71,6 +71,7 @@ TICK_PERIOD = 0.02  # [s] housekeeping: heartbeats, timeouts, pulse dispatch
 COMMAND_TIMEOUT = 0.5  # [s] for the ACK of ENABLE / DISABLE
 COMMAND_ATTEMPTS = 3  # ENABLE / DISABLE are idempotent: resent when the ACK is lost
 NO_ACK = 'no acknowledgement'
+INACTIVE = 'driver not active (lifecycle): activate it first'
 MAX_TELEMETRY_RATE = 1000.0  # [Hz], contracts.md
 
 
@@ -98,8 +99,14 @@ class HandlerFailure:
         return f'type 0x{p.msg_type:02x} seq {p.seq} payload {p.payload.hex()}: {self.error}'
 
 
-class DriverNode(Node):
-    """Bridge between the Trident topics/services and the firmware over serial."""
+class DriverNode(LifecycleNode):
+    """Bridge between the Trident topics/services and the firmware over serial.
+
+    A managed (lifecycle) node: configure opens the port (the reader thread starts), activate
+    enables publishing telemetry and accepting pulses and enable calls, deactivate disables
+    the motors (DISABLE on the wire), cleanup closes the port. With ``autostart`` (default) it
+    configures and activates itself, for ``ros2 run``; bringup drives the transitions.
+    """
 
     def __init__(self, **kwargs: object) -> None:
         super().__init__('trident_driver', **kwargs)
@@ -140,12 +147,62 @@ class DriverNode(Node):
         self._guard = self.create_guard_condition(self._drain)
         self.create_timer(TICK_PERIOD, self._tick)
         self.create_timer(1.0, self._publish_diagnostics)
-        self._transport = SerialTransport(self._port, self._guard.trigger, baudrate=baudrate,
-                                          on_packets=self._on_packets, priority=priority)
+        self._baudrate, self._priority = baudrate, priority
+        self._active = False  # lifecycle: publishing telemetry and accepting commands
+        self._transport = self._new_transport()  # started by configure
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+        if self.get_parameter('autostart').value:
+            self.trigger_configure()
+            self.trigger_activate()
+
+    # Lifecycle
+
+    def _new_transport(self) -> SerialTransport:
+        return SerialTransport(self._port, self._guard.trigger, baudrate=self._baudrate,
+                               on_packets=self._on_packets, priority=self._priority)
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Open the port: start the reader thread (it reopens with backoff)."""
         self._transport.start()
-        self.get_logger().info(f'looking for the firmware on {self._port}; motors disabled')
+        self.get_logger().info(f'configured: looking for the firmware on {self._port}; motors '
+                               'disabled')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Publish telemetry, accept pulses and enable calls."""
+        self._active = True
+        self.get_logger().info('active: publishing telemetry, accepting commands')
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Disable the motors and stop publishing and accepting commands."""
+        self._active = False
+        self._stop_motors('driver deactivated')
+        self.get_logger().info('inactive: motors disabled, telemetry not published')
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Close the port (stop the reader thread)."""
+        self._transport.stop()
+        self._transport = self._new_transport()
+        with self._lock:
+            self._session.closed('port closed (lifecycle cleanup)')
+        self.get_logger().info(f'unconfigured: {self._port} closed')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Disable the motors and close the port."""
+        self._active = False
+        self._stop_motors('driver shut down')
+        self._transport.stop()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _stop_motors(self, reason: str) -> None:
+        self._publish_status(self._pulses.abort_all(reason))
+        self._fw_enabled = False
+        if self._transport.is_open:
+            self._send(Disable())
 
     # Parameters
 
@@ -177,6 +234,9 @@ class DriverNode(Node):
                 'SCHED_FIFO priority of the serial reader thread, 0 = normal scheduling '
                 '(needs CAP_SYS_NICE or an rtprio limit; refused -> normal, see diagnostics)',
                 0, 99, integer=True, read_only=True)),
+            ('autostart', True, _descriptor(
+                'configure and activate at start (false: wait for lifecycle transitions, as '
+                'bringup drives them)', read_only=True)),
         ])
 
     def _validate_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -274,7 +334,8 @@ class DriverNode(Node):
         running clock fit: USB/BLE batching delays the arrival, not the stamp.
         """
         fw = self._session.firmware
-        if fw is None or self._session.state is not LinkState.UP or not self.context.ok():
+        if (not self._active or fw is None or self._session.state is not LinkState.UP
+                or not self.context.ok()):
             return False
         s = to_sample(t, fw.counts_per_rev, self._k_t)
         stamp_ns = round(self._clock_fit.stamp(t.fw_time_us, arrival) * 1e9) + self._ros_offset
@@ -465,7 +526,7 @@ class DriverNode(Node):
                 future.set_result(None)
 
     def _dispatch(self) -> None:
-        if self._session.state is not LinkState.UP or not self._fw_enabled:
+        if not self._active or self._session.state is not LinkState.UP or not self._fw_enabled:
             return
         pulse = self._pulses.next_to_send()
         if pulse is None:
@@ -507,7 +568,9 @@ class DriverNode(Node):
     def _on_pulse(self, msg: GaitPulse) -> None:
         pulse = pulse_from_msg(msg)
         fw = self._session.firmware
-        if self._session.state is not LinkState.UP:
+        if not self._active:
+            blocked = INACTIVE
+        elif self._session.state is not LinkState.UP:
             blocked = f'link down: {self._session.error}'
         elif self._estop:
             blocked = ESTOP_REASON
@@ -522,6 +585,9 @@ class DriverNode(Node):
     async def _on_enable(self, request: SetBool.Request,
                          response: SetBool.Response) -> SetBool.Response:
         if request.data:
+            if not self._active:
+                response.success, response.message = False, INACTIVE
+                return response
             if self._session.state is LinkState.HANDSHAKE:
                 # The port just opened (a bringup that enables at once): wait for VERSION.
                 future = Future()
@@ -566,6 +632,8 @@ class DriverNode(Node):
             self._status_pub.publish(msg)
 
     def _publish_motor_disabled(self) -> None:
+        if not self._active:
+            return
         msg = MotorState(enabled=False, estop=self._estop)
         msg.header.stamp = self.get_clock().now().to_msg()
         self._motor_pub.publish(msg)
@@ -601,6 +669,7 @@ class DriverNode(Node):
         else:
             level, text = DiagnosticStatus.ERROR, f'link {state.value}: {self._session.error}'
         values = {
+            'lifecycle': 'active' if self._active else 'inactive or unconfigured',
             'link_state': state.value, 'port': self._transport.path or self._port,
             'telemetry_rate': f'{self._telemetry_rate:.1f}',
             'telemetry_rate_setpoint': f'{self.get_parameter("telemetry_rate").value:.1f}',

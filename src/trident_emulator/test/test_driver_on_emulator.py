@@ -431,3 +431,45 @@ def test_a_starved_executor_does_not_let_the_firmware_watchdog_trip(rig, rclpy_c
     finally:
         rig.executor.remove_node(driver)
         driver.destroy_node()
+
+
+def test_lifecycle_transitions_open_publish_disable_and_close(rig):
+    """configure opens the port, activate publishes, deactivate disables, cleanup closes."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+
+    rig.start_emulator()
+    rig.start_driver('autostart:=false')
+    get = rig.node.create_client(GetState, '/trident_driver/get_state')
+    change = rig.node.create_client(ChangeState, '/trident_driver/change_state')
+
+    def state() -> str:
+        return rig.call(get, GetState.Request()).current_state.label
+
+    def transition(t: int) -> None:
+        assert rig.call(change, ChangeState.Request(transition=Transition(id=t))).success
+
+    assert state() == 'unconfigured'
+    rig.idle(0.5)
+    assert rig.joints == [] and 'rx HELLO' not in rig.processes.output(rig.emulator)
+    transition(Transition.TRANSITION_CONFIGURE)  # opens the port: the handshake happens
+    assert state() == 'inactive'
+    rig.wait_diag(lambda v: v['link_state'] == 'up' and v['lifecycle'] != 'active')
+    assert rig.joints == []  # inactive: no telemetry published
+    assert not rig.enable().success  # and no commands taken
+    transition(Transition.TRANSITION_ACTIVATE)
+    rig.wait_joints()
+    response = rig.enable()
+    assert response.success, response.message
+    assert rig.wait(lambda: rig.motor and rig.motor[-1].enabled, 5.0)
+    transition(Transition.TRANSITION_DEACTIVATE)  # disables the motors on the wire
+    assert rig.wait(lambda: 'rx DISABLE' in rig.processes.output(rig.emulator), 5.0)
+    n = len(rig.joints)
+    rig.idle(0.3)
+    assert len(rig.joints) - n < 5  # publishing stopped (a few were in flight)
+    transition(Transition.TRANSITION_CLEANUP)  # closes the port
+    assert state() == 'unconfigured'
+    rig.wait_diag(lambda v: v['link_state'] == 'closed')
+    transition(Transition.TRANSITION_CONFIGURE)  # and it comes back
+    transition(Transition.TRANSITION_ACTIVATE)
+    rig.wait_joints()
