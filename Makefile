@@ -9,7 +9,10 @@ setup:
 demo: setup
 	@$(ENV) && ros2 run trident_bringup demo $(ARGS)
 
+# The firmware core for the board's Cortex-M4F (size report) and its unit tests on QEMU.
+FIRMWARE_ARM := $(MAKE) -s -C firmware/trident_teensy BUILD=build/cross
 test: setup
+	@$(FIRMWARE_ARM) cross qemu-test qemu-bench
 	@$(ENV) && ruff check . && python -m pytest --reruns 2 --reruns-delay 1 $(ARGS)
 
 lint: setup

@@ -29,6 +29,25 @@ if [ ${#missing[@]} -gt 0 ]; then
   fi
 fi
 
+# The firmware's cross build and its tests on an emulated Cortex-M4F (make test runs them):
+# Debian's Arm toolchain and QEMU, installed only when missing (about 1.5 min, 400 MB).
+arm_missing=()
+command -v arm-none-eabi-g++ >/dev/null 2>&1 || arm_missing+=(gcc-arm-none-eabi
+  libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib)
+[ -e /usr/lib/arm-none-eabi/newlib ] || arm_missing+=(libnewlib-arm-none-eabi)
+command -v qemu-system-arm >/dev/null 2>&1 || arm_missing+=(qemu-system-arm)
+if [ ${#arm_missing[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "[setup] apt-get install ${arm_missing[*]}"
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+      --no-install-recommends "${arm_missing[@]}" >/dev/null
+  else
+    echo "[setup] missing firmware tools: ${arm_missing[*]} (e.g. sudo apt-get install" \
+      "${arm_missing[*]})" >&2
+    exit 1
+  fi
+fi
+
 # A system install is one whose prefix (not our .venv) provides rclpy, e.g. /opt/ros/jazzy.
 mode=wheels
 if [ "${ROS_DISTRO:-}" = jazzy ]; then
