@@ -13,11 +13,19 @@
   <depend>rclpy</depend>
   <depend>trident_msgs</depend>
   <depend>trident_common</depend>
+  <depend>trident_common_ros</depend>
   <depend>trident_driver</depend>
   <depend>trident_sim</depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <test_depend>diagnostic_msgs</test_depend>
+  <test_depend>lifecycle_msgs</test_depend>
+  <test_depend>rcl_interfaces</test_depend>
+  <test_depend>sensor_msgs</test_depend>
+  <test_depend>std_srvs</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
+  <test_depend>python3-pytest-rerunfailures</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

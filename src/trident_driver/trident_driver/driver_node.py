@@ -1,4 +1,4 @@
-"""``driver_node``: the Teensy backend, a drop-in replacement for the sim node (contracts.md).
+"""``driver_node``: the Teensy backend, a drop-in replacement for the sim node (docs/contract.md).
 
 Serial I/O runs in :class:`~trident_driver.transport.SerialTransport`'s reader thread, which
 also accounts every packet in the session and publishes each TELEMETRY frame at once (the 1 kHz
@@ -33,14 +33,17 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
-from trident_common import names, qos
-from trident_common.convert import pulse_from_msg
+from trident_common import names
 from trident_common.pulse import DISABLED_REASON, ESTOP_REASON, StatusEvent
-from trident_common.shutdown import init_keeping_context
+from trident_common.robot import default_robot
+from trident_common_ros import qos
+from trident_common_ros.convert import pulse_from_msg
+from trident_common_ros.shutdown import init_keeping_context
 from trident_driver import cdr
 from trident_driver.clock import ClockFit
 from trident_driver.framing import Packet
 from trident_driver.messages import (
+    DEFAULT_WATCHDOG_MS,
     MAX_KD,
     MAX_KP,
     Ack,
@@ -64,7 +67,6 @@ from trident_driver.session import HostSession, LinkState
 from trident_driver.telemetry import to_sample
 from trident_driver.transport import PortEvent, PortEventKind, SerialTransport, TransportError
 from trident_msgs.msg import GaitPulse, MotorState, PulseStatus
-from trident_sim.params import MOTOR_PRESETS
 
 DEFAULT_PORT = '/dev/serial/by-id/*Teensy*'
 TICK_PERIOD = 0.02  # [s] housekeeping: heartbeats, timeouts, pulse dispatch
@@ -72,7 +74,7 @@ COMMAND_TIMEOUT = 0.5  # [s] for the ACK of ENABLE / DISABLE
 COMMAND_ATTEMPTS = 3  # ENABLE / DISABLE are idempotent: resent when the ACK is lost
 NO_ACK = 'no acknowledgement'
 INACTIVE = 'driver not active (lifecycle): activate it first'
-MAX_TELEMETRY_RATE = 1000.0  # [Hz], contracts.md
+MAX_TELEMETRY_RATE = 1000.0  # [Hz], docs/contract.md#backend-topics
 
 
 def _descriptor(text: str, lo: float | None = None, hi: float | None = None,
@@ -207,7 +209,8 @@ class DriverNode(LifecycleNode):
     # Parameters
 
     def _declare_parameters(self) -> None:
-        k_t = MOTOR_PRESETS['75:1'].k_t
+        robot = default_robot()
+        watchdog_ms = round(robot.watchdog_timeout * 1e3)
         self.declare_parameters('', [
             ('port', DEFAULT_PORT, _descriptor(
                 'serial device path or glob (first sorted match), e.g. /dev/ttyACM0',
@@ -218,17 +221,20 @@ class DriverNode(LifecycleNode):
             ('telemetry_rate', 200.0, _descriptor(
                 'firmware TELEMETRY rate [Hz]; one JointState per frame', 1.0,
                 MAX_TELEMETRY_RATE)),
-            ('kp', 1.0, _descriptor('PD proportional gain, both joints [N*m/rad]', 0.0, MAX_KP)),
-            ('kd', 0.1, _descriptor('PD derivative gain, both joints [N*m*s/rad]', 0.0, MAX_KD)),
+            ('kp', robot.kp, _descriptor('PD proportional gain, both joints [N*m/rad]', 0.0,
+                                         MAX_KP)),
+            ('kd', robot.kd, _descriptor('PD derivative gain, both joints [N*m*s/rad]', 0.0,
+                                         MAX_KD)),
             ('link_timeout', 0.5, _descriptor(
                 'link lost after this long without a valid frame [s]', 0.05, 5.0,
                 read_only=True)),
             ('heartbeat_period', 0.1, _descriptor(
-                'host HEARTBEAT period [s]; the firmware watchdog is 250 ms', 0.02, 0.2,
+                f'host HEARTBEAT period [s]; the firmware watchdog is {watchdog_ms} ms', 0.02,
+                0.2,
                 read_only=True)),
-            ('torque_constant', k_t, _descriptor(
+            ('torque_constant', robot.torque_constant, _descriptor(
                 'joint-side torque constant k_T [N*m/A] for effort = k_T*current '
-                '(trident_sim 75:1 preset: 0.127 N*m / 1.6 A stall)', 1e-4, 10.0,
+                f'(robot file, {robot.motor} motor: stall torque / stall current)', 1e-4, 10.0,
                 read_only=True)),
             ('reader_priority', 0, _descriptor(
                 'SCHED_FIFO priority of the serial reader thread, 0 = normal scheduling '
@@ -269,7 +275,7 @@ class DriverNode(LifecycleNode):
             self.get_logger().warning(f'telemetry_rate {rate} Hz above the firmware maximum '
                                       f'{fw.max_telemetry_hz} Hz: using the maximum')
             rate = fw.max_telemetry_hz
-        return Config(rate, 250)  # 250 ms watchdog: protocol.md default, kept explicit
+        return Config(rate, DEFAULT_WATCHDOG_MS)  # the robot file's, kept explicit
 
     # Serial side
 

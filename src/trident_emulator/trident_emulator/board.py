@@ -2,7 +2,8 @@
 
 Pure (no I/O): :class:`Board` ticks the C++ core with sensor readings of the
 ``trident_sim.plant.HybridPlant`` and integrates the plant over one tick with the joint torque
-the core's PWM duty gives on the linear motor model (MODEL.md), as the real H-bridges would.
+the core's PWM duty gives on the linear motor model (docs/model.md#controller), as the real
+H-bridges would.
 """
 from __future__ import annotations
 

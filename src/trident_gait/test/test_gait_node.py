@@ -10,7 +10,8 @@ import math
 
 import pytest
 
-from trident_common import names, qos
+from trident_common import names
+from trident_common_ros import qos
 
 DEG = math.pi / 180
 WAIT = ('--ros-args', '-p', 'input_wait:=15.0')
@@ -90,18 +91,26 @@ def test_stop_ends_an_open_ended_gait_after_the_current_pulse(
     assert stop.accepted and 'after the current pulse' in stop.message
     sent = len(backend.received)
     assert wait_idle(executor, spin, client, backend, 5.0)
-    spin(executor, lambda: False, 0.5)
+    # idle (the job has ended): nothing more is sent; the pulse in flight at STOP may finish
     assert len(backend.received) <= sent + 1
+    # the state names the last pulse sent, with the stamp it went out with
+    last = client.states[-1].last_pulse
+    assert last.id == backend.received[-1].id
+    assert last.header.stamp.sec > 0 and client.pulses[-1].header.stamp == last.header.stamp
 
 
 def test_steer_is_refused_without_a_head_pose(processes, client, executor, spin, fake_backend):
     from action_msgs.msg import GoalStatus
 
     backend = fake_backend(mocap=False)
-    start_gait(processes, client, executor, spin, '--ros-args', '-p', 'input_wait:=2.0')
+    start_gait(processes, client, executor, spin, '--ros-args', '-p', 'mocap_grace:=1.5')
     res = result_of(executor, spin, steer(executor, spin, client, (0.0, 0.3)), 20.0)
     assert res.status == GoalStatus.STATUS_ABORTED
-    assert 'mocap stale: no head pose on /trident/head_pose for ever' in res.result.message
+    assert res.result.message.startswith('mocap stale: no new head pose on /trident/head_pose '
+                                         'for 1.')
+    assert res.result.message.endswith('longer than the grace period mocap_grace = 1.5 s')
+    # never seen: the result says so instead of claiming the head is at the origin
+    assert math.isnan(res.result.final_position.y) and math.isnan(res.result.error)
     assert backend.received == []
 
 
@@ -142,3 +151,32 @@ def test_parameters_are_validated_and_change_the_gait(
     p = res.effective_pulse
     period = p.gamma_max / abs(p.omega_c) + p.gamma_max / p.omega_e + p.rest_time
     assert period == pytest.approx(1 / 0.5)
+
+
+@pytest.mark.parametrize('signum', [2, 15])  # SIGINT (Ctrl-C) and SIGTERM (ros2 launch, systemd)
+def test_a_signal_during_a_goal_ends_the_node_within_a_second_with_the_goal_ended(
+        processes, client, executor, spin, fake_backend, signum):
+    """The goal ends (aborted, saying why), no further pulse goes out, the exit code is 0."""
+    import time
+
+    from action_msgs.msg import GoalStatus
+
+    backend = fake_backend(speed_up=1.0)  # a pulse takes 0.77 s: the signal lands mid-goal
+    proc = start_gait(processes, client, executor, spin)
+    handle = steer(executor, spin, client, (0.0, 0.6))
+    # ask for the result at once, so the request has reached the node before the signal does
+    result = handle.get_result_async()
+    assert spin(executor, lambda: backend.received, 10.0), processes.output(proc)
+    sent = len(backend.received)
+    t0 = time.monotonic()
+    proc.send_signal(signum)
+    proc.wait(5.0)  # the result, sent on the way out, waits in the client's reader meanwhile
+    took = time.monotonic() - t0
+    assert proc.returncode == 0, processes.output(proc)
+    assert took < 1.0, f'gait_node took {took:.2f} s to exit'
+    assert 'Traceback' not in processes.output(proc)
+    assert 'never retrieved' not in processes.output(proc)
+    assert spin(executor, result.done, 5.0), processes.output(proc)
+    assert result.result().status == GoalStatus.STATUS_ABORTED
+    assert result.result().result.message == 'canceled: the gait node is shutting down'
+    assert len(backend.received) == sent  # nothing was sent on the way out

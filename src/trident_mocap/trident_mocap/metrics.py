@@ -1,7 +1,7 @@
 """Split a head trajectory into jumps and measure each one (pure numpy).
 
-A jump is one stance plus one flight (MODEL.md). In stance the head is pinned, so the head track
-is a staircase: holds separated by motion. A *hold* is a frame inside a window of
+A jump is one stance plus one flight (docs/model.md#transitions). In stance the head is pinned,
+so the head track is a staircase: holds separated by motion. A *hold* is a frame inside a window of
 ``hold_frames`` frames whose x and y span less than ``hold_tolerance``. A motion run between two
 holds is a jump when the head rises (or moves sideways) more than ``min_jump`` from the
 preceding hold.
@@ -18,8 +18,10 @@ Per jump (all in the wall frame, head point):
   the joint angles without torques, see ``_onset``), otherwise the previous re-attachment (or
   the start of the first hold);
 - motor work: ``W = integral k_T * gear_ratio * (gdot1 i1 + gdot2 i2) dt`` from start to apex
-  (MODEL.md: "motor work from pulse start to apex"), from joint torques if no currents;
-- efficiency ``M g apex_rise / W`` and specific resistance ``1 / efficiency`` (MODEL.md).
+  (docs/model.md#efficiency: motor work from pulse start to apex), from joint torques if no
+  currents;
+- efficiency ``M g apex_rise / W`` and specific resistance ``1 / efficiency``
+  (docs/model.md#efficiency).
 """
 from __future__ import annotations
 
@@ -30,13 +32,13 @@ import math
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+from trident_common.robot import default_robot
 from trident_mocap.markers import HeadTrack
 
-G = 9.81  # [m/s^2], MODEL.md
-TOTAL_MASS = 3 * 0.054  # [kg], three links of 0.054 kg (MODEL.md)
-# Joint-side torque constant of the Pololu 75:1 HP 6 V gearmotor (part 2361): stall torque
-# 0.127 N*m at the 1.6 A stall current (Pololu datasheet).
-K_T_JOINT = 0.127 / 1.6  # [N*m/A]
+_ROBOT = default_robot()
+G = _ROBOT.gravity  # [m/s^2]
+TOTAL_MASS = _ROBOT.total_mass  # [kg], three links
+K_T_JOINT = _ROBOT.torque_constant  # [N*m/A], joint side, installed motor
 MAX_TELEMETRY_GAP = 3.0  # [steps] longer telemetry gaps inside a jump leave its work unknown
 ONSET_TORQUE_FRACTION = 0.25  # [-] of the peak torque before lift-off, see _onset
 

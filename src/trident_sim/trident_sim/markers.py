@@ -1,7 +1,7 @@
 """Simulated Vicon head markers (pure core): layout, noise, latency, drops and occlusion.
 
-Layout (contracts.md): four markers rigid on link 1 around the head point P1, at +-0.02 m
-along link 1 (head1, head2) and +-0.02 m across it (head3, head4), all 0.015 m out of the
+Layout (docs/contract.md#markers): four markers rigid on link 1 around the head point P1, at
++-0.02 m along link 1 (head1, head2) and +-0.02 m across it (head3, head4), all 0.015 m out of the
 wall, so their centroid is P1 + 0.015 m wall-z. Positions are published in the world frame.
 """
 from __future__ import annotations
@@ -12,12 +12,12 @@ import math
 
 import numpy as np
 
-from trident_common.frames import WALL_TILT, wall_rotation
+from trident_common.frames import WALL_ORIGIN, WALL_TILT, wall_rotation
 
-ALONG = 0.02  # [m] marker offset along link 1 (contracts.md)
-ACROSS = 0.02  # [m] marker offset across link 1 in the wall plane (contracts.md)
-HEIGHT = 0.015  # [m] marker height out of the wall (contracts.md)
-MARKER_RATE = 100.0  # [Hz] Vicon frame rate (contracts.md)
+ALONG = 0.02  # [m] marker offset along link 1 (docs/contract.md#markers)
+ACROSS = 0.02  # [m] marker offset across link 1 in the wall plane (docs/contract.md#markers)
+HEIGHT = 0.015  # [m] marker height out of the wall (docs/contract.md#markers)
+MARKER_RATE = 100.0  # [Hz] Vicon frame rate (docs/contract.md#markers)
 
 
 def marker_positions_wall(head: np.ndarray, theta1: float) -> np.ndarray:
@@ -38,11 +38,15 @@ class MarkerConfig:
     drop_rate: float = 0.0  # [-] probability that a whole frame is lost
     occlusion_rate: float = 0.0  # [-] probability, per marker and frame, of being unseen
     alpha: float = WALL_TILT  # [rad] wall tilt from vertical
-    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [m] wall origin in world
+    origin: tuple[float, float, float] = WALL_ORIGIN  # [m] wall origin in world
     seed: int = 0
+    # Vicon loses the whole head cluster for dropout_duration [s] every dropout_period [s]
+    # (0 = never), as it does for a few hundred ms during a jump in the lab.
+    dropout_period: float = 0.0
+    dropout_duration: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ('noise', 'latency'):
+        for name in ('noise', 'latency', 'dropout_period', 'dropout_duration'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f'marker {name} = {value!r}: must be finite and >= 0')
@@ -81,6 +85,9 @@ class MarkerSource:
         number = self.frame_number
         self.frame_number += 1
         if cfg.drop_rate and self.rng.random() < cfg.drop_rate:
+            self.dropped += 1
+            return
+        if cfg.dropout_period and (t % cfg.dropout_period) < cfg.dropout_duration:
             self.dropped += 1
             return
         c, s = math.cos(theta1), math.sin(theta1)

@@ -1,4 +1,4 @@
-"""``sim_node``: the simulated robot, a drop-in replacement for ``driver_node`` (contracts.md).
+"""``sim_node``: the simulated robot, a drop-in replacement for ``driver_node`` (docs/contract.md).
 
 A timer advances :class:`~trident_sim.backend.SimBackend` by whole 1 kHz control periods, in
 real time scaled by ``real_time_factor``, or as fast as possible (``real_time_factor`` 0). When
@@ -22,10 +22,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
-from trident_common import names, qos
-from trident_common.convert import pulse_from_msg, stamp_from_ns, stamp_from_seconds
-from trident_common.frames import WALL_TILT
-from trident_common.shutdown import init_keeping_context
+from trident_common import names
+from trident_common.frames import WALL_ORIGIN, WALL_TILT
+from trident_common.robot import default_robot
+from trident_common_ros import qos
+from trident_common_ros.convert import pulse_from_msg, stamp_from_ns, stamp_from_seconds
+from trident_common_ros.shutdown import init_keeping_context
 from trident_msgs.msg import GaitPulse, MarkerSet, MotorState, PulseStatus
 from trident_sim.backend import SimBackend, StatusEvent, start_state
 from trident_sim.marker_msg import MarkerSetBuilder
@@ -36,7 +38,7 @@ CONTROL_RATE = 1000.0  # [Hz] the firmware's PD loop
 REALTIME_PERIOD = 0.005  # [s] wall period of the stepping timer in real-time mode
 FAST_CHUNK = 0.1  # [s] simulated per timer callback when running as fast as possible
 MAX_LAG = 0.2  # [s] simulated; further behind than this the real-time anchor is reset
-MAX_TELEMETRY_RATE = 1000.0  # [Hz] contracts.md
+MAX_TELEMETRY_RATE = 1000.0  # [Hz] docs/contract.md#backend-topics
 SHUTDOWN_ACK_TIMEOUT = 0.5  # [s] wait for readers to acknowledge the final motor state
 
 
@@ -95,14 +97,15 @@ class SimNode(Node):
 
     def _declare_parameters(self) -> None:
         big = 1e3
+        robot = default_robot()
         self.declare_parameters('', [
             ('params_file', '', ParameterDescriptor(
-                description='robot YAML (robot: mapping); empty = packaged robot.yaml',
-                read_only=True)),
-            ('motor', '75:1', ParameterDescriptor(
-                description='motor preset: 50:1, 75:1 or 100:1', read_only=True)),
-            ('kp', 1.0, _range('PD proportional gain, both joints [N*m/rad]', 0.0, 100.0)),
-            ('kd', 0.1, _range('PD derivative gain, both joints [N*m*s/rad]', 0.0, 10.0)),
+                description='robot-file overlay (partial trident_description robot.yaml); '
+                'empty = the packaged robot', read_only=True)),
+            ('motor', robot.motor, ParameterDescriptor(
+                description=f'motor preset: {", ".join(robot.motor_names)}', read_only=True)),
+            ('kp', robot.kp, _range('PD proportional gain, both joints [N*m/rad]', 0.0, 100.0)),
+            ('kd', robot.kd, _range('PD derivative gain, both joints [N*m*s/rad]', 0.0, 10.0)),
             ('slip', 0.005, _range('head slip down the wall at each re-attachment [m] '
                                    '(the robot slips ~5 mm)', 0.0, 0.1)),
             ('drag', True, ParameterDescriptor(description='wall Coulomb drag on the links',
@@ -126,12 +129,17 @@ class SimNode(Node):
                 description='starting joint angles [gamma1, gamma2] [rad]', read_only=True)),
             ('wall_tilt', WALL_TILT, _range('wall tilt from vertical [rad] (20 deg)', 0.0,
                                             math.pi / 2 - 1e-3, read_only=True)),
-            ('wall_origin', [0.0, 0.0, 0.0], ParameterDescriptor(
+            ('wall_origin', list(WALL_ORIGIN), ParameterDescriptor(
                 description='wall-frame origin in the mocap world frame [x, y, z] [m]',
                 read_only=True)),
             ('marker_noise', 0.0, _range('marker position noise, std per axis [m]', 0.0, 0.1)),
             ('marker_latency', 0.0, _range('capture-to-publication latency [s]', 0.0, 1.0)),
             ('marker_drop_rate', 0.0, _range('probability of a dropped frame [-]', 0.0, 1.0)),
+            ('marker_dropout_period', 0.0, _range(
+                'the head cluster is lost every this many simulated seconds (0 = never) [s]',
+                0.0, 3600.0)),
+            ('marker_dropout_duration', 0.0, _range(
+                'for this long each dropout period [s]', 0.0, 3600.0)),
             ('marker_occlusion_rate', 0.0, _range(
                 'probability a marker is occluded in a frame [-]', 0.0, 1.0)),
             ('random_seed', 0, ParameterDescriptor(description='seed of the marker noise',
@@ -151,7 +159,9 @@ class SimNode(Node):
             return changes.get(name, g(name).value)
         return MarkerConfig(v('marker_noise'), v('marker_latency'), v('marker_drop_rate'),
                             v('marker_occlusion_rate'), g('wall_tilt').value,
-                            tuple(g('wall_origin').value), g('random_seed').value)
+                            tuple(g('wall_origin').value), g('random_seed').value,
+                            dropout_period=v('marker_dropout_period'),
+                            dropout_duration=v('marker_dropout_duration'))
 
     def _validate_parameters(self, params: list[Parameter]) -> SetParametersResult:
         changes = {p.name: p.value for p in params}
