@@ -28,7 +28,7 @@
   <exec_depend>ament_index_python</exec_depend>
   <!-- Study results as Parquet (Ubuntu 24.04 has no python3-pyarrow: rosdep's pip key) -->
   <exec_depend>python3-pyarrow-pip</exec_depend>
-  <!-- Optional: studies on a Dask cluster (sweep/optimize/uncertainty --cluster) -->
+  <!-- Optional: studies on a Dask cluster (the cluster option of sweep, optimize, uncertainty) -->
   <exec_depend>python3-dask</exec_depend>
   <exec_depend>python3-distributed</exec_depend>
   <!-- rosbags (PyPI only, pinned in env/requirements-py.txt): calibrate reads bags -->

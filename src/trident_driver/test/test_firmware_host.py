@@ -23,7 +23,7 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[3]
 FW_DIR = ROOT / 'firmware' / 'trident_teensy'
-VECTORS = ROOT / 'src' / 'trident_driver' / 'docs' / 'protocol_vectors.txt'
+VECTORS = ROOT / 'docs' / 'protocol_vectors.txt'
 DEG = math.pi / 180.0
 
 
@@ -203,7 +203,7 @@ def test_fw_host_handshakes_streams_1khz_telemetry_and_runs_a_pulse_with_the_pyt
     peer.send(Hello())
     assert peer.wait_for(lambda: peer.of(Version), 3.0), fw_host.output()
     version = peer.of(Version)[0]
-    assert version.protocol_version == 1
+    assert version.protocol_version == 2
     assert version.counts_per_rev == pytest.approx(909.72, abs=1e-3)
     assert version.joint_limit_hi == pytest.approx(math.pi / 2)
 
@@ -240,11 +240,40 @@ def test_fw_host_handshakes_streams_1khz_telemetry_and_runs_a_pulse_with_the_pyt
     assert max(t.count2 for t in during) > 50
     assert during[-1].rx_errors == 1
 
-    mismatch_seq = peer.send(Hello(protocol_version=2))
+    mismatch_seq = peer.send(Hello(protocol_version=1))
     assert peer.wait_for(lambda: peer.of(Nack), 2.0)
     nack = peer.of(Nack)[-1]
     assert (nack.nacked_seq, nack.error) == (mismatch_seq, ErrorCode.VERSION_MISMATCH)
-    assert 'protocol 2' in fw_host.output()
+    assert 'HELLO speaks protocol 1' in fw_host.output()
+
+
+def test_fw_host_answers_every_frame_of_a_flood_it_cannot_keep_up_with(fw_host: FwHost):
+    """The host build reads only what fits its rx ring; the pty holds the rest (no drops)."""
+    import os
+    import threading
+
+    from trident_driver.framing import Deframer
+    from trident_driver.messages import Ack, Config, Gains, Hello, MsgType, decode, encode
+
+    peer = PtyPeer(fw_host.pty)
+    peer.send(Hello())
+    peer.send(Config(telemetry_rate_hz=0, watchdog_ms=250))
+    count = 6000  # 84 kB of GAINS: ~80 ticks of a full rx ring, far beyond the pty buffer
+    flood = b''.join(encode(Gains(1.0, 0.1), seq % 256) for seq in range(count))
+    fd = os.open(fw_host.pty, os.O_RDWR | os.O_NOCTTY)
+    writer = threading.Thread(target=os.write, args=(fd, flood), daemon=True)
+    writer.start()  # blocks whenever the pty is full, as USB flow control would
+    deframer, acks = Deframer(), []
+    deadline = time.monotonic() + 30.0
+    while len(acks) < count and time.monotonic() < deadline:
+        if select.select([fd], [], [], 0.2)[0]:
+            acks += [m for m in map(decode, deframer.feed(os.read(fd, 65536)))
+                     if isinstance(m, Ack) and m.acked_type == MsgType.GAINS]
+    writer.join(5.0)
+    os.close(fd)
+    assert len(acks) == count, fw_host.output()
+    assert [a.acked_seq for a in acks] == [seq % 256 for seq in range(count)]
+    assert 'dropped' not in fw_host.output()
 
 
 # The real driver node on the host program, over DDS
@@ -349,7 +378,7 @@ def test_driver_node_on_the_firmware_runs_a_pulse_and_reports_watchdog_estop_and
     assert spin(executor, lambda: not motors[-1].enabled, 2.0), why()
     assert spin(executor, lambda: joints[-1][1].position[1] < -95 * DEG, 1.0), why()
     said = re.compile(r'firmware: joint 2 at -100\.\d deg left its limit '
-                      r'\(trip at \+-95\.0 deg\): motors disabled')
+                      r'\(trip at \+-99\.0 deg\): motors disabled')
     assert spin(executor, lambda: said.search(processes.output(driver)), 2.0), why()
     response = call_enable(True)
     assert not response.success  # refused while the joint is out

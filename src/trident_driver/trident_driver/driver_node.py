@@ -9,6 +9,7 @@ timers live on the executor thread. ``_lock`` guards the session between the two
 from __future__ import annotations
 
 from collections import deque
+from dataclasses import dataclass
 import math
 import queue
 import sys
@@ -26,7 +27,7 @@ import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
@@ -39,10 +40,12 @@ from trident_common_ros import qos
 from trident_common_ros.convert import pulse_from_msg
 from trident_common_ros.shutdown import init_keeping_context
 from trident_driver import cdr
-from trident_driver.firmware import MAX_KD, MAX_KP
+from trident_driver.clock import ClockFit
 from trident_driver.framing import Packet
 from trident_driver.messages import (
     DEFAULT_WATCHDOG_MS,
+    MAX_KD,
+    MAX_KP,
     Ack,
     Config,
     Disable,
@@ -70,6 +73,7 @@ TICK_PERIOD = 0.02  # [s] housekeeping: heartbeats, timeouts, pulse dispatch
 COMMAND_TIMEOUT = 0.5  # [s] for the ACK of ENABLE / DISABLE
 COMMAND_ATTEMPTS = 3  # ENABLE / DISABLE are idempotent: resent when the ACK is lost
 NO_ACK = 'no acknowledgement'
+INACTIVE = 'driver not active (lifecycle): activate it first'
 MAX_TELEMETRY_RATE = 1000.0  # [Hz], docs/contract.md#backend-topics
 
 
@@ -84,8 +88,27 @@ def _descriptor(text: str, lo: float | None = None, hi: float | None = None,
     return d
 
 
-class DriverNode(Node):
-    """Bridge between the Trident topics/services and the firmware over serial."""
+@dataclass(frozen=True)
+class HandlerFailure:
+    """A packet whose handling raised in the reader thread, for the executor to report."""
+
+    packet: Packet
+    error: str
+
+    def describe(self) -> str:
+        """Return the packet (type, seq, payload hex) and the error, for the log."""
+        p = self.packet
+        return f'type 0x{p.msg_type:02x} seq {p.seq} payload {p.payload.hex()}: {self.error}'
+
+
+class DriverNode(LifecycleNode):
+    """Bridge between the Trident topics/services and the firmware over serial.
+
+    A managed (lifecycle) node: configure opens the port (the reader thread starts), activate
+    enables publishing telemetry and accepting pulses and enable calls, deactivate disables
+    the motors (DISABLE on the wire), cleanup closes the port. With ``autostart`` (default) it
+    configures and activates itself, for ``ros2 run``; bringup drives the transitions.
+    """
 
     def __init__(self, **kwargs: object) -> None:
         super().__init__('trident_driver', **kwargs)
@@ -95,7 +118,8 @@ class DriverNode(Node):
         self._port, baudrate, link_timeout, heartbeat, self._k_t, priority = (x.value for x in p)
         self._session = HostSession(link_timeout=link_timeout, heartbeat_period=heartbeat)
         self._lock = threading.Lock()
-        self._inbox: deque[Message | LinkState] = deque()  # reader thread -> executor
+        # reader thread -> executor
+        self._inbox: deque[Message | LinkState | HandlerFailure] = deque()
         self._last_key = (-1, -1, -1)  # (flags, pulse_id, phase) of the last telemetry
         self._fw_rx_errors = 0  # host frames the firmware rejected (TELEMETRY.rx_errors)
         self._joint_cdr = cdr.JointStateEncoder(names.JOINT_NAMES)
@@ -103,9 +127,14 @@ class DriverNode(Node):
         self._fw_enabled = False
         self._estop = False  # latched on the host too, so it is reported while the link is down
         self._pending: dict[tuple[int, int], tuple[Future, float]] = {}
+        self._handshake_waiters: list[tuple[Future, float]] = []  # enable calls mid-handshake
         self._telemetry_mark = (time.monotonic(), 0)
         self._telemetry_rate = 0.0
         self._last_mismatch = ''
+        self._handler_errors = 0  # packets whose handling raised (the reader went on)
+        self._clock_fit = ClockFit()  # firmware clock -> time.monotonic(), reader thread only
+        self._ros_offset = self._ros_minus_monotonic()  # [ns] node clock - time.monotonic()
+        self._last_handler_error = ''
         self._joint_pub = self.create_publisher(JointState, names.JOINT_STATES, qos.TELEMETRY)
         self._motor_pub = self.create_publisher(MotorState, names.MOTOR_STATE, qos.TELEMETRY)
         self._status_pub = self.create_publisher(PulseStatus, names.PULSE_STATUS, qos.COMMAND)
@@ -120,12 +149,62 @@ class DriverNode(Node):
         self._guard = self.create_guard_condition(self._drain)
         self.create_timer(TICK_PERIOD, self._tick)
         self.create_timer(1.0, self._publish_diagnostics)
-        self._transport = SerialTransport(self._port, self._guard.trigger, baudrate=baudrate,
-                                          on_packets=self._on_packets, priority=priority)
+        self._baudrate, self._priority = baudrate, priority
+        self._active = False  # lifecycle: publishing telemetry and accepting commands
+        self._transport = self._new_transport()  # started by configure
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+        if self.get_parameter('autostart').value:
+            self.trigger_configure()
+            self.trigger_activate()
+
+    # Lifecycle
+
+    def _new_transport(self) -> SerialTransport:
+        return SerialTransport(self._port, self._guard.trigger, baudrate=self._baudrate,
+                               on_packets=self._on_packets, priority=self._priority)
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Open the port: start the reader thread (it reopens with backoff)."""
         self._transport.start()
-        self.get_logger().info(f'looking for the firmware on {self._port}; motors disabled')
+        self.get_logger().info(f'configured: looking for the firmware on {self._port}; motors '
+                               'disabled')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Publish telemetry, accept pulses and enable calls."""
+        self._active = True
+        self.get_logger().info('active: publishing telemetry, accepting commands')
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Disable the motors and stop publishing and accepting commands."""
+        self._active = False
+        self._stop_motors('driver deactivated')
+        self.get_logger().info('inactive: motors disabled, telemetry not published')
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Close the port (stop the reader thread)."""
+        self._transport.stop()
+        self._transport = self._new_transport()
+        with self._lock:
+            self._session.closed('port closed (lifecycle cleanup)')
+        self.get_logger().info(f'unconfigured: {self._port} closed')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Disable the motors and close the port."""
+        self._active = False
+        self._stop_motors('driver shut down')
+        self._transport.stop()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _stop_motors(self, reason: str) -> None:
+        self._publish_status(self._pulses.abort_all(reason))
+        self._fw_enabled = False
+        if self._transport.is_open:
+            self._send(Disable())
 
     # Parameters
 
@@ -161,6 +240,9 @@ class DriverNode(Node):
                 'SCHED_FIFO priority of the serial reader thread, 0 = normal scheduling '
                 '(needs CAP_SYS_NICE or an rtprio limit; refused -> normal, see diagnostics)',
                 0, 99, integer=True, read_only=True)),
+            ('autostart', True, _descriptor(
+                'configure and activate at start (false: wait for lifecycle transitions, as '
+                'bringup drives them)', read_only=True)),
         ])
 
     def _validate_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -211,30 +293,59 @@ class DriverNode(Node):
         return seq
 
     def _on_packets(self, packets: list[Packet], now: float) -> None:
-        """Reader thread: account packets, publish telemetry, queue the rest for the executor."""
+        """Reader thread: account packets, publish telemetry, queue the rest for the executor.
+
+        A packet whose handling raises is reported (logged with its bytes, counted in
+        diagnostics) and the next one is handled: one bad packet or handler bug must not
+        stop the only reader of the port.
+        """
         wake = False
         with self._lock:
             for packet in packets:
-                before = self._session.state
-                message = self._session.receive(packet, now)
-                if self._session.state is not before:
-                    self._inbox.append(before)
+                try:
+                    wake |= self._on_packet(packet, now)
+                except Exception as err:  # noqa: BLE001 - see the docstring
+                    self._inbox.append(HandlerFailure(packet, f'{type(err).__name__}: {err}'))
                     wake = True
-                if message is None:
-                    continue
-                if not isinstance(message, Telemetry) or self._publish_telemetry(message):
-                    self._inbox.append(message)
-                    wake = True
+            # The heartbeat rides on the telemetry stream too: a starved executor (its timer
+            # is the other sender) must not let the firmware's 250 ms watchdog trip.
+            beat = self._session.heartbeat(time.monotonic())
+        if beat:
+            try:
+                self._transport.write(beat, timeout=0.0)  # never block the reader
+            except TransportError:
+                pass  # the executor's next tick reports a port that cannot be written
         if wake:
             self._guard.trigger()
 
-    def _publish_telemetry(self, t: Telemetry) -> bool:
-        """Publish JointState + MotorState (reader thread); True if flags or phase changed."""
+    def _on_packet(self, packet: Packet, now: float) -> bool:
+        """Handle one packet (reader thread, lock held); True if the executor has work."""
+        before = self._session.state
+        message = self._session.receive(packet, now)
+        wake = False
+        if self._session.state is not before:
+            self._inbox.append(before)
+            wake = True
+        if message is None:
+            return wake
+        if not isinstance(message, Telemetry) or self._publish_telemetry(message, now):
+            self._inbox.append(message)
+            wake = True
+        return wake
+
+    def _publish_telemetry(self, t: Telemetry, arrival: float) -> bool:
+        """Publish JointState + MotorState (reader thread); True if flags or phase changed.
+
+        The stamp is the firmware's sample time (``fw_time_us``) in the host clock, from the
+        running clock fit: USB/BLE batching delays the arrival, not the stamp.
+        """
         fw = self._session.firmware
-        if fw is None or self._session.state is not LinkState.UP or not self.context.ok():
+        if (not self._active or fw is None or self._session.state is not LinkState.UP
+                or not self.context.ok()):
             return False
         s = to_sample(t, fw.counts_per_rev, self._k_t)
-        sec, nanosec = self.get_clock().now().seconds_nanoseconds()
+        stamp_ns = round(self._clock_fit.stamp(t.fw_time_us, arrival) * 1e9) + self._ros_offset
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
         # Pre-serialised CDR: the same bytes rclpy would produce, without its per-message
         # conversion cost (see cdr.py); this is the 1 kHz path.
         try:
@@ -264,6 +375,8 @@ class DriverNode(Node):
             item = self._inbox.popleft()
             if isinstance(item, LinkState):
                 self._on_link_change(item)
+            elif isinstance(item, HandlerFailure):
+                self._on_handler_failure(item.describe())
             else:
                 self._on_message(item)
         self._dispatch()
@@ -285,18 +398,30 @@ class DriverNode(Node):
                 self._link_lost(f'port closed: {event.reason}')
             else:
                 log.warning(f'port closed: {event.reason}')
+        elif event.kind is PortEventKind.HANDLER_ERROR:
+            self._on_handler_failure(f'{len(event.packets)} packets: {event.reason}')
         elif event.kind is PortEventKind.ABSENT:
             with self._lock:
                 self._session.closed(event.reason)
             log.warning(f'{event.reason}; retrying', throttle_duration_sec=5.0)
 
+    def _on_handler_failure(self, text: str) -> None:
+        self._handler_errors += 1
+        self._last_handler_error = text
+        self.get_logger().error(f'packet handling failed, reader goes on: {text}',
+                                throttle_duration_sec=1.0)
+
     def _on_link_change(self, before: LinkState) -> None:
         state, log = self._session.state, self.get_logger()
+        if state is not LinkState.HANDSHAKE:
+            self._release_handshake_waiters()
         if state is LinkState.UP:
             fw = self._session.firmware
             assert fw is not None
             self._last_mismatch = ''
             self._fw_enabled = False
+            with self._lock:
+                self._clock_fit.reset()  # maybe another board, surely another boot
             log.info(f'link up: firmware build {fw.firmware_build}, protocol '
                      f'{fw.protocol_version}, {fw.counts_per_rev:.2f} counts/rev')
             self._send(self._gains())
@@ -396,10 +521,18 @@ class DriverNode(Node):
             if now > deadline:
                 future.set_result((False, NO_ACK))
                 del self._pending[key]
+        if any(now > deadline for _, deadline in self._handshake_waiters):
+            self._release_handshake_waiters()
         self._dispatch()
 
+    def _release_handshake_waiters(self) -> None:
+        waiters, self._handshake_waiters = self._handshake_waiters, []
+        for future, _ in waiters:
+            if not future.done():
+                future.set_result(None)
+
     def _dispatch(self) -> None:
-        if self._session.state is not LinkState.UP or not self._fw_enabled:
+        if not self._active or self._session.state is not LinkState.UP or not self._fw_enabled:
             return
         pulse = self._pulses.next_to_send()
         if pulse is None:
@@ -441,7 +574,9 @@ class DriverNode(Node):
     def _on_pulse(self, msg: GaitPulse) -> None:
         pulse = pulse_from_msg(msg)
         fw = self._session.firmware
-        if self._session.state is not LinkState.UP:
+        if not self._active:
+            blocked = INACTIVE
+        elif self._session.state is not LinkState.UP:
             blocked = f'link down: {self._session.error}'
         elif self._estop:
             blocked = ESTOP_REASON
@@ -456,6 +591,14 @@ class DriverNode(Node):
     async def _on_enable(self, request: SetBool.Request,
                          response: SetBool.Response) -> SetBool.Response:
         if request.data:
+            if not self._active:
+                response.success, response.message = False, INACTIVE
+                return response
+            if self._session.state is LinkState.HANDSHAKE:
+                # The port just opened (a bringup that enables at once): wait for VERSION.
+                future = Future()
+                self._handshake_waiters.append((future, time.monotonic() + COMMAND_TIMEOUT))
+                await future
             if self._session.state is not LinkState.UP:
                 response.success, response.message = False, f'link down: {self._session.error}'
                 return response
@@ -495,12 +638,30 @@ class DriverNode(Node):
             self._status_pub.publish(msg)
 
     def _publish_motor_disabled(self) -> None:
+        if not self._active:
+            return
         msg = MotorState(enabled=False, estop=self._estop)
         msg.header.stamp = self.get_clock().now().to_msg()
         self._motor_pub.publish(msg)
 
+    def _ros_minus_monotonic(self) -> int:
+        """Return node clock - time.monotonic() [ns], from the tightest of 5 bracketed reads."""
+        best = None
+        for _ in range(5):
+            before = self.get_clock().now().nanoseconds
+            mono = time.monotonic_ns()
+            after = self.get_clock().now().nanoseconds
+            if best is None or after - before < best[0]:
+                best = (after - before, (before + after) // 2 - mono)
+        assert best is not None
+        return best[1]
+
     def _publish_diagnostics(self) -> None:
         now = time.monotonic()
+        self._ros_offset = self._ros_minus_monotonic()  # follows NTP slewing the system clock
+        with self._lock:
+            clock = self._clock_fit.stats()
+            heartbeat_gap, self._session.heartbeat_max_gap = self._session.heartbeat_max_gap, 0.0
         stats, framing = self._session.stats, self._transport.deframer.stats
         t0, n0 = self._telemetry_mark
         self._telemetry_rate = (stats.telemetry - n0) / max(now - t0, 1e-9)
@@ -514,6 +675,7 @@ class DriverNode(Node):
         else:
             level, text = DiagnosticStatus.ERROR, f'link {state.value}: {self._session.error}'
         values = {
+            'lifecycle': 'active' if self._active else 'inactive or unconfigured',
             'link_state': state.value, 'port': self._transport.path or self._port,
             'telemetry_rate': f'{self._telemetry_rate:.1f}',
             'telemetry_rate_setpoint': f'{self.get_parameter("telemetry_rate").value:.1f}',
@@ -528,6 +690,12 @@ class DriverNode(Node):
             'link_losses': stats.link_losses, 'port_opens': self._transport.opens,
             'write_errors': self._transport.write_errors, 'pulses_queued': len(self._pulses),
             'reader_scheduling': self._transport.priority_status,
+            'handler_errors': self._handler_errors,
+            'heartbeat_max_gap': f'{heartbeat_gap:.3f}',
+            'clock_offset': f'{clock.offset:.6f}', 'clock_drift_ppm': f'{clock.drift * 1e6:.2f}',
+            'clock_jitter': f'{clock.jitter:.6f}', 'clock_delay': f'{clock.delay:.6f}',
+            'clock_resets': clock.resets,
+            'last_handler_error': self._last_handler_error or 'none',
         }
         status = DiagnosticStatus(level=level, name='trident_driver: serial link',
                                   message=text, hardware_id=self._transport.path or self._port,

@@ -34,6 +34,7 @@ class PortEventKind(enum.Enum):
     PACKETS = 'packets'
     CLOSED = 'closed'  # an open port failed or was closed
     ABSENT = 'absent'  # opening failed (reported once per distinct reason)
+    HANDLER_ERROR = 'handler_error'  # on_packets raised; ``packets`` holds the batch
 
 
 @dataclass(frozen=True)
@@ -81,6 +82,7 @@ class SerialTransport:
         self.path = ''
         self.opens = 0
         self.write_errors = 0
+        self.handler_errors = 0  # on_packets calls that raised (the reader went on)
         self._notify = notify
         # Called in the reader thread instead of posting PACKETS events (the node's fast path).
         self._on_packets = on_packets
@@ -109,8 +111,10 @@ class SerialTransport:
         """Return True while the port is open."""
         return self._serial is not None
 
-    def write(self, data: bytes) -> None:
-        """Write ``data`` to the open port within the write timeout.
+    def write(self, data: bytes, timeout: float | None = None) -> None:
+        """Write ``data`` to the open port within ``timeout`` (default: the write timeout).
+
+        ``timeout=0`` never waits: the reader thread's heartbeat must not block reading.
 
         A timeout (the device is not reading) is not a disconnect: the port stays open and the
         next write starts with a delimiter if a frame was cut. Serial.write is not used because
@@ -118,32 +122,39 @@ class SerialTransport:
 
         :raises TransportError: if the port is not open, the write fails or times out.
         """
-        with self._lock:
-            port = self._serial
-            if port is None:
-                raise TransportError('serial port not open')
-            if self._cut_frame:
-                data = b'\x00' + data
-            view = memoryview(data)
-            deadline = time.monotonic() + self.write_timeout
-            while view:
-                try:
-                    view = view[os.write(port.fd, view):]
-                except BlockingIOError:
-                    pass
-                except OSError as err:
-                    self.write_errors += 1
-                    self._broken = f'write failed: {err}'
-                    raise TransportError(f'write to {self.path} failed: {err}') from None
-                left = deadline - time.monotonic()
-                if view and left <= 0.0:
-                    self.write_errors += 1
-                    self._cut_frame = len(view) < len(data)
-                    raise TransportError(f'write to {self.path} timed out '
-                                         f'({len(data) - len(view)}/{len(data)} bytes)')
-                if view:
-                    select.select([], [port.fd], [], left)
-            self._cut_frame = False
+        if not self._lock.acquire(blocking=timeout != 0.0):
+            raise TransportError(f'write to {self.path} skipped: another write is waiting')
+        try:
+            self._write_locked(data, timeout)
+        finally:
+            self._lock.release()
+
+    def _write_locked(self, data: bytes, timeout: float | None) -> None:
+        port = self._serial
+        if port is None:
+            raise TransportError('serial port not open')
+        if self._cut_frame:
+            data = b'\x00' + data
+        view = memoryview(data)
+        deadline = time.monotonic() + (self.write_timeout if timeout is None else timeout)
+        while view:
+            try:
+                view = view[os.write(port.fd, view):]
+            except BlockingIOError:
+                pass
+            except OSError as err:
+                self.write_errors += 1
+                self._broken = f'write failed: {err}'
+                raise TransportError(f'write to {self.path} failed: {err}') from None
+            left = deadline - time.monotonic()
+            if view and left <= 0.0:
+                self.write_errors += 1
+                self._cut_frame = len(view) < len(data)
+                raise TransportError(f'write to {self.path} timed out '
+                                     f'({len(data) - len(view)}/{len(data)} bytes)')
+            if view:
+                select.select([], [port.fd], [], left)
+        self._cut_frame = False
 
     def _post(self, event: PortEvent) -> None:
         self.events.put(event)
@@ -198,6 +209,7 @@ class SerialTransport:
                 if not select.select([port.fd], [], [], self.read_timeout)[0]:
                     continue
                 data = os.read(port.fd, 4096)
+                read_at = time.monotonic()  # the arrival time of every packet in ``data``
             except (OSError, ValueError) as err:
                 return f'{self.path}: {err}'
             if not data:
@@ -206,10 +218,25 @@ class SerialTransport:
             if not packets:
                 continue
             if self._on_packets is not None:
-                self._on_packets(packets, time.monotonic())
+                self._deliver(packets, read_at)
             else:
-                self._post(PortEvent(PortEventKind.PACKETS, time.monotonic(), packets=packets))
+                self._post(PortEvent(PortEventKind.PACKETS, read_at, packets=packets))
         return 'transport stopped'
+
+    def _deliver(self, packets: list[Packet], read_at: float) -> None:
+        """Hand ``packets`` to ``on_packets``; what it raises is reported, not fatal.
+
+        This thread is the only reader of the port: if it died, the node would go on
+        heartbeating into a port nobody reads. So this is the one place that catches any
+        exception: the callback is foreign code, and the error goes to the executor.
+        """
+        assert self._on_packets is not None
+        try:
+            self._on_packets(packets, read_at)
+        except Exception as err:  # noqa: BLE001 - the reader must outlive any handler bug
+            self.handler_errors += 1
+            self._post(PortEvent(PortEventKind.HANDLER_ERROR, time.monotonic(), path=self.path,
+                                 reason=f'{type(err).__name__}: {err}', packets=packets))
 
     def _close(self) -> None:
         with self._lock:
