@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 
 from trident_mocap.nexus import (
+    NexusDevices,
     NexusFormatError,
     NexusTrajectories,
     format_nexus,
+    parse_devices,
     parse_nexus,
     read_nexus,
     write_nexus,
@@ -87,7 +89,11 @@ def test_missing_section_is_reported() -> None:
     (HEADER.replace('X,Y,Z,X,Y,Z', 'X,Y,Z,X,Y'), r'line 4: expected X,Y,Z column triples'),
     (HEADER.replace(',,Trident:head2', ',,,Trident:head2'), r'line 3: expected a "Subject:'),
     (HEADER.replace('head2', 'head1'), r'line 3: duplicate marker names'),
-    (HEADER.replace(',,mm,mm,mm,mm,mm,mm', ',,mm,mm,mm,in,in,in'), r'line 5: expected a units'),
+    (HEADER.replace(',,mm,mm,mm,mm,mm,mm', ',,in,in,in,in,in,in'), r'line 5: expected a units'),
+    (HEADER.replace(',,mm,mm,mm,mm,mm,mm', ',,mm,mm,mm,m,m,m'),
+     r"line 5: marker 'head2' \(columns 6-8\) has units \['m', 'm', 'm'\]"),
+    (HEADER + '1,0,1,2,3,4,5,6,,,\n2,0,1,2,3,4,5,6,,7,\n',
+     r"line 7: expected 8 cells .* and empty padding, got '7' in column 10"),
     (HEADER, r'line 6: expected data rows'),
     (HEADER + '1,0,1,2,3,4,5,6\n2,0,1,2,oops,4,5,6\n', r'line 7: expected a number in column 5'),
     (HEADER + '1,0,1,2,3,4,5,6\n2,0,1,2,3\n', r'line 7: expected 8 cells'),
@@ -110,3 +116,47 @@ def test_formatter_writes_empty_cells_for_nan() -> None:
     lines = text.splitlines()
     assert lines[0] == 'Trajectories'
     assert lines[4 + 10] == '10,0' + ',' * 9  # frame 10: every marker occluded
+
+
+def _devices(n: int = 30) -> NexusDevices:
+    k = np.arange(n)
+    values = np.column_stack([np.sin(k / 5.0), 0.5 * np.cos(k / 7.0), np.full(n, 11.0)])
+    values = np.concatenate([values, np.zeros((n, 11))], axis=1)  # 16 columns with the index
+    return NexusDevices(1000.0, 1 + k // 10, k % 10, ['I1', 'I2', 'V'] + [f'S{j}' for j in
+                        range(11)], ['Teensy - Current'] * 2 + ['Supply'] + ['Spare'] * 11,
+                        ['V', 'V', 'V'] + ['mV'] * 11, values)
+
+
+def test_excel_resave_with_padding_and_decimal_commas_reads_both_sections(tmp_path) -> None:
+    """Rows padded with ';' to the 16-column Devices section, as a European Excel saves."""
+    traj, dev = _traj(), _devices()
+    path = tmp_path / 'excel.csv'
+    write_nexus(path, traj, sep=';', newline='\r\n', devices=dev, pad=True)
+    text = path.read_text()
+    widths = {line.count(';') for line in text.splitlines()}
+    assert widths == {15}  # 16 cells per line, Trajectories (11 cells) included
+    assert '1;0;' in text and ',' in text  # decimal commas
+    back = read_nexus(path)
+    np.testing.assert_array_equal(np.isnan(back.positions), np.isnan(traj.positions))
+    np.testing.assert_allclose(back.positions, traj.positions, atol=1e-5, equal_nan=True)
+    got = parse_devices(text, 'excel.csv')
+    assert got is not None and got.channels == dev.channels and got.units == dev.units
+    assert got.groups[:4] == ['Teensy - Current', 'Teensy - Current', 'Supply', 'Spare']
+    np.testing.assert_allclose(got.values, dev.values, atol=1e-5)
+    # Frame 1 sub frame 3 at 1 kHz under a 100 Hz capture: 0.01 s + 0.003 s.
+    assert got.times(100.0)[3] == pytest.approx(0.013)
+    assert got.index('I2') == 1 and got.index('Supply:V') == 2
+
+
+def test_devices_channel_lookup_names_what_is_there() -> None:
+    dev = _devices()
+    dev.channels[2] = 'I1'  # two channels of the same name: only group:name picks one
+    assert dev.index('Teensy - Current:I1') == 0 and dev.index('Supply:I1') == 2
+    with pytest.raises(KeyError, match="'I1' is ambiguous"):
+        dev.index('I1')
+    with pytest.raises(KeyError, match=r"'Imot' not found: the section has \['Teensy"):
+        dev.index('Imot')
+
+
+def test_a_file_without_devices_has_none() -> None:
+    assert parse_devices(HEADER + '1,0,1,2,3,4,5,6\n') is None

@@ -21,10 +21,11 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from trident_common import names
 from trident_common.pulse import Pulse
 from trident_mocap.analysis import analyze, capture_from_nexus
+from trident_mocap.analyze_cli import main as analyze_main
 from trident_mocap.bagio import BagError, read_bag_capture, trident_typestore
 from trident_mocap.markers import MarkerConfig, contract_markers
-from trident_mocap.metrics import MetricsParams, Telemetry
-from trident_mocap.nexus import NexusTrajectories, read_nexus, write_nexus
+from trident_mocap.metrics import K_T_JOINT, MetricsParams, Telemetry
+from trident_mocap.nexus import NexusDevices, NexusTrajectories, read_nexus, write_nexus
 from trident_sim import model as sim_model
 from trident_sim import params as sim_params
 
@@ -153,6 +154,119 @@ def test_long_occlusion_flags_the_jump_and_keeps_it_out_of_the_summary(recording
     assert analysis.summary['all']['jumps'] == len(analysis.jumps) - 1
     valid = [j.net_rise for j in analysis.jumps if j.valid]
     assert analysis.summary['all']['net_rise'].mean == pytest.approx(np.mean(valid))
+
+
+# Single-marker occlusions (frame offset from the apex frame, frames, marker) placed on the
+# apex frames. Each gap alone leaves three markers for the rigid fit; overlapping ones leave
+# two, so that frame is interpolated: on the apex itself, or on the re-attachment just after.
+APEX_GAPS = [
+    ((0, 1, 1),),
+    ((0, 2, 0),),
+    ((1, 2, 2),),
+    ((0, 2, 1), (1, 2, 3)),  # frame apex + 1 interpolated across the re-attachment
+    ((1, 2, 0), (1, 2, 1)),  # apex + 1 and + 2 interpolated
+    ((-1, 2, 1), (0, 2, 3)),  # the apex frame interpolated
+]
+
+
+@pytest.mark.parametrize('gaps', APEX_GAPS)
+def test_short_gaps_on_the_apex_frames_leave_the_lateral_displacement(recording, gaps) -> None:
+    """Lateral displacement within 0.3 mm of the gap-free result (every jump here is lateral).
+
+    The head moves sideways about 2 mm per frame up to the re-attachment, so a bias from
+    interpolated samples near the apex (a line from the last flight sample to the held
+    position) shows as a mm-sized error; the gap-free run is the reference.
+    """
+    world = recording.world_mm(seed=5)
+    n = len(recording.t)
+
+    def run(w: np.ndarray) -> list:
+        traj = NexusTrajectories(RATE, np.arange(n), np.zeros(n, int),
+                                 list(names.HEAD_MARKERS), w)
+        return analyze(capture_from_nexus(traj, MarkerConfig(origin=ORIGIN)),
+                       MetricsParams()).jumps
+
+    clean = run(world)
+    assert min(abs(j.lateral_displacement) for j in clean) > 50 * MM
+    gapped = world.copy()
+    for jump in clean:
+        for offset, length, marker in gaps:
+            first = jump.apex_frame + offset
+            gapped[first:first + length, marker] = np.nan
+    for got, ref in zip(run(gapped), clean, strict=True):
+        assert got.lateral_displacement == pytest.approx(ref.lateral_displacement, abs=0.3 * MM)
+        assert got.apex_time == pytest.approx(ref.apex_time, abs=1.5 / RATE)
+        assert got.net_rise == pytest.approx(ref.net_rise, abs=0.25 * MM)
+
+
+def _devices(rec: Recording, current_scale: float) -> NexusDevices:
+    """The lab's analog channels at 1 kHz, as Nexus writes them under the 100 Hz frames.
+
+    Currents through a sensor of ``1 / current_scale`` V/A, joint angles in deg, the supply
+    voltage, and spare channels that make the section 16 columns wide (the Trajectories
+    section of four markers has 14), so an Excel re-save pads every Trajectories row.
+    """
+    k = np.arange(len(rec.tel_t))
+    spare = np.zeros((len(k), 9))
+    values = np.column_stack([rec.current / current_scale, np.degrees(rec.gamma),
+                              np.full(len(k), 11.0), spare])
+    channels = ['I1', 'I2', 'gamma1', 'gamma2', 'Vbus'] + [f'AI{j}' for j in range(9)]
+    groups = ['Teensy - Current'] * 2 + ['Teensy - Angle'] * 2 + ['Teensy - Supply'] + [
+        'Spare - Voltage'] * 9
+    units = ['V', 'V', 'deg', 'deg', 'V'] + ['V'] * 9
+    return NexusDevices(TEL_RATE, k // 10, k % 10, channels, groups, units, values)
+
+
+def test_devices_currents_give_the_motor_work_of_an_excel_resaved_file(recording,
+                                                                       tmp_path) -> None:
+    """No bag: motor work and efficiency from the Devices currents and angles of the sim jumps.
+
+    The file is what a European-locale Excel writes: ``;`` separators, decimal commas, CRLF,
+    and every row padded to the 16-column Devices section. The reference is the sim's own
+    work and efficiency per jump; 1 kHz sampling keeps the trapezoid within 3 %.
+    """
+    scale = 2.5  # [A/V]
+    n = len(recording.t)
+    traj = NexusTrajectories(RATE, np.arange(n), np.zeros(n, int), list(names.HEAD_MARKERS),
+                             recording.world_mm(seed=6), subject='Trident')
+    path = tmp_path / 'resaved.csv'
+    write_nexus(path, traj, sep=';', newline='\r\n', devices=_devices(recording, scale),
+                pad=True)
+    lines = path.read_text().splitlines()
+    assert {line.count(';') for line in lines} == {15}
+    k_t = recording.params.k_t
+    assert k_t == pytest.approx(K_T_JOINT, rel=0.05)  # the sim's motor is the robot's motor
+    out = tmp_path / 'out'
+    code = analyze_main([str(path), '--out', str(out), '--origin', *map(str, ORIGIN),
+                         '--no-plots', '--current-channels', 'I1', 'Teensy - Current:I2',
+                         '--current-scale', str(scale), '--angle-channels', 'gamma1', 'gamma2',
+                         '--k-t', str(k_t)])
+    assert code == 0
+    with open(out / 'jumps.csv') as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(recording.climb.jumps)
+    for row, ref in zip(rows, recording.climb.jumps, strict=True):
+        assert float(row['motor_work_J']) == pytest.approx(ref.work_signed, rel=0.03)
+        assert float(row['efficiency']) == pytest.approx(ref.efficiency, rel=0.03)
+        assert float(row['apex_rise_m']) == pytest.approx(ref.apex_dy, abs=1 * MM)
+
+
+def test_devices_channel_errors_name_the_channel(recording, tmp_path, capsys) -> None:
+    n = len(recording.t)
+    traj = NexusTrajectories(RATE, np.arange(n), np.zeros(n, int), list(names.HEAD_MARKERS),
+                             recording.world_mm())
+    path = tmp_path / 'capture.csv'
+    write_nexus(path, traj, devices=_devices(recording, 1.0))
+    base = [str(path), '--no-plots', '--out', str(tmp_path / 'out'), '--origin',
+            *map(str, ORIGIN)]
+    assert analyze_main(base + ['--current-channels', 'I1', 'I9', '--angle-channels',
+                                'gamma1', 'gamma2']) == 2
+    assert "Devices channel 'I9' not found" in capsys.readouterr().err
+    assert analyze_main(base + ['--current-channels', 'I1', 'I2']) == 2
+    assert 'needs --angle-channels' in capsys.readouterr().err
+    assert analyze_main(base + ['--current-channels', 'I1', 'I2', '--angle-channels',
+                                'gamma1', 'Vbus', '--angle-scale', '0']) == 2
+    assert 'angle scale 0.0' in capsys.readouterr().err
 
 
 def _write_bag(rec: Recording, path: pathlib.Path, storage: StoragePlugin) -> None:

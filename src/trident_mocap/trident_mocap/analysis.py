@@ -13,8 +13,14 @@ from trident_mocap.markers import (
     head_from_markers,
     head_from_poses,
 )
-from trident_mocap.metrics import JumpRecord, MetricsParams, Telemetry, detect_jumps
-from trident_mocap.nexus import NexusTrajectories
+from trident_mocap.metrics import (
+    JumpRecord,
+    MetricsError,
+    MetricsParams,
+    Telemetry,
+    detect_jumps,
+)
+from trident_mocap.nexus import NexusDevices, NexusTrajectories
 from trident_mocap.summary import Binned, Stat, binned_displacement, summarize
 
 
@@ -70,6 +76,71 @@ def capture_from_nexus(traj: NexusTrajectories, config: MarkerConfig,
     cfg = replace(config, units=traj.units)
     return capture_from_markers(traj.frames, traj.times, traj.positions, traj.markers, cfg,
                                 source=source)
+
+
+# Analog channel units -> factor to volts (then times the channel's scale) or to SI directly.
+_VOLTS = {'V': 1.0, 'mV': 1e-3}
+_AMPS = {'A': 1.0, 'mA': 1e-3}
+_RADIANS = {'rad': 1.0, 'deg': np.pi / 180.0}
+
+
+def _analog(devices: NexusDevices, names: Sequence[str], scale: float, direct: dict[str, float],
+            quantity: str) -> np.ndarray:
+    """Return the (K, len(names)) channels in SI: volts times ``scale``, or a direct unit."""
+    if len(names) != 2:
+        raise MetricsError(f'{quantity} channels {list(names)}: expected two (joint 1, 2)')
+    if not (np.isfinite(scale) and scale != 0.0):
+        raise MetricsError(f'{quantity} scale {scale}: must be a finite non-zero number')
+    cols = []
+    for name in names:
+        try:
+            k = devices.index(name)
+        except KeyError as exc:
+            raise MetricsError(exc.args[0]) from None
+        unit = devices.units[k]
+        if unit in _VOLTS:
+            factor = _VOLTS[unit] * scale
+        elif unit in direct:
+            factor = direct[unit]
+        else:
+            raise MetricsError(f'Devices channel {name!r} has units {unit!r}: expected one of '
+                               f'{sorted(_VOLTS) + sorted(direct)}')
+        values = devices.values[:, k] * factor
+        if not np.isfinite(values).all():
+            row = int(np.argmax(~np.isfinite(values)))
+            raise MetricsError(f'Devices channel {name!r} has an empty or non-finite sample '
+                               f'at frame {devices.frames[row]} sub frame '
+                               f'{devices.sub_frames[row]}')
+        cols.append(values)
+    return np.stack(cols, axis=1)
+
+
+def telemetry_from_devices(devices: NexusDevices, frame_rate: float,
+                           current_channels: Sequence[str], current_scale: float,
+                           angle_channels: Sequence[str], angle_scale: float) -> Telemetry:
+    """Joint telemetry from the Devices section's analog channels (the lab's Teensy outputs).
+
+    Motor work needs the joint torque and speed: torque from the motor currents
+    (``k_t * current``, in :class:`MetricsParams`), speed differentiated from the joint angles.
+
+    :param frame_rate: the Trajectories rate [Hz]: device times share its time base.
+    :param current_channels: channels of the joint 1 and joint 2 motor currents.
+    :param current_scale: [A/V] current sensor gain for channels in V (or mV); channels in A
+        or mA are taken as they are.
+    :param angle_channels: channels of the joint 1 and joint 2 angles.
+    :param angle_scale: [rad/V] for angle channels in V (or mV); rad or deg channels as they are.
+    :raises MetricsError: naming a missing channel, a bad unit or an empty sample.
+    """
+    current = _analog(devices, current_channels, current_scale, _AMPS, 'current')
+    gamma = _analog(devices, angle_channels, angle_scale, _RADIANS, 'angle')
+    t = devices.times(frame_rate)
+    order = np.argsort(t, kind='stable')
+    t, gamma, current = t[order], gamma[order], current[order]
+    if len(t) < 2 or not (np.diff(t) > 0).all():
+        raise MetricsError('Devices samples need at least two distinct, increasing times '
+                           '(frame, sub frame)')
+    gamma_dot = np.gradient(gamma, t, axis=0)
+    return Telemetry(t=t, gamma=gamma, gamma_dot=gamma_dot, current=current)
 
 
 def analyze(capture: Capture, params: MetricsParams, *, bin_width: float = 0.01,

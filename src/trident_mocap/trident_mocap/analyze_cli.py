@@ -1,5 +1,8 @@
 """``ros2 run trident_mocap analyze <nexus.csv | bag directory> [--out DIR]``.
 
+A Nexus file without bag telemetry gets its motor work from the Devices section's analog
+channels: ``--current-channels I1 I2 --current-scale A_PER_V --angle-channels G1 G2``.
+
 Writes jumps.csv (one row per jump, SI units), summary.csv / summary.txt (mean +- std by
 direction over valid jumps) and head_path.png / displacement.png.
 """
@@ -11,11 +14,11 @@ import pathlib
 import sys
 
 from trident_common.frames import WALL_TILT
-from trident_mocap.analysis import Capture, analyze, capture_from_nexus
+from trident_mocap.analysis import Capture, analyze, capture_from_nexus, telemetry_from_devices
 from trident_mocap.bagio import BagError, read_bag_capture
 from trident_mocap.markers import MarkerConfig, MarkerError
 from trident_mocap.metrics import MetricsError, MetricsParams
-from trident_mocap.nexus import NexusFormatError, read_nexus
+from trident_mocap.nexus import NexusFormatError, read_nexus_file
 from trident_mocap.report import format_summary, format_table, write_all
 
 _DEFAULTS = MetricsParams()
@@ -48,6 +51,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--k-t', type=float, default=_DEFAULTS.k_t, help='torque constant [N*m/A]')
     p.add_argument('--gear-ratio', type=float, default=_DEFAULTS.gear_ratio,
                    help='joint torque = k_t * gear_ratio * current (1: k_t is joint-side)')
+    p.add_argument('--current-channels', nargs=2, metavar=('NAME', 'NAME'), default=None,
+                   help='Nexus Devices channels of the joint 1, 2 motor currents: the motor '
+                   'work when the capture has no bag telemetry (needs --angle-channels)')
+    p.add_argument('--current-scale', type=float, default=1.0,
+                   help='[A/V] current sensor gain for channels in V (channels in A: unused)')
+    p.add_argument('--angle-channels', nargs=2, metavar=('NAME', 'NAME'), default=None,
+                   help='Nexus Devices channels of the joint 1, 2 angles (encoder outputs)')
+    p.add_argument('--angle-scale', type=float, default=1.0,
+                   help='[rad/V] for angle channels in V (channels in rad or deg: unused)')
     p.add_argument('--bin-width', type=float, default=0.01, help='[s]')
     p.add_argument('--align', choices=('auto', 'start', 'liftoff'), default='auto',
                    help='time zero of the binned displacement; auto: the pulse onset (start) '
@@ -58,11 +70,27 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def load_capture(path: pathlib.Path, config: MarkerConfig, use_telemetry: bool) -> Capture:
-    """Load a Nexus CSV file or a rosbag2 directory."""
+def load_capture(path: pathlib.Path, config: MarkerConfig, use_telemetry: bool,
+                 args: argparse.Namespace | None = None) -> Capture:
+    """Load a Nexus CSV file (with its Devices channels if named) or a rosbag2 directory."""
     if path.is_dir():
         return read_bag_capture(path, config, use_telemetry=use_telemetry)
-    return capture_from_nexus(read_nexus(path), config, source=str(path))
+    traj, devices = read_nexus_file(path)
+    capture = capture_from_nexus(traj, config, source=str(path))
+    channels = None if args is None else args.current_channels
+    if channels and use_telemetry:
+        if devices is None:
+            raise MetricsError(f'{path}: --current-channels given but the file has no Devices '
+                               'section')
+        if not args.angle_channels:
+            raise MetricsError('--current-channels needs --angle-channels: the motor work '
+                               'integrates k_t * current * joint speed')
+        capture.telemetry = telemetry_from_devices(devices, traj.rate, channels,
+                                                   args.current_scale, args.angle_channels,
+                                                   args.angle_scale)
+        capture.notes.append(f'motor work from Devices channels {channels} and '
+                             f'{args.angle_channels}')
+    return capture
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -75,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
                               max_gap=args.max_gap, min_markers=args.min_markers)
         params = MetricsParams(total_mass=args.total_mass, k_t=args.k_t,
                                gear_ratio=args.gear_ratio, max_gap_frames=args.max_gap_frames)
-        capture = load_capture(args.input, config, not args.no_telemetry)
+        capture = load_capture(args.input, config, not args.no_telemetry, args)
         align = args.align
         if align == 'auto':
             align = 'start' if capture.telemetry is not None else 'liftoff'

@@ -305,32 +305,38 @@ _QUAD_U = np.array([-3.0, -2.0, -1.0, 0.0])
 _QUAD_PINV = np.linalg.pinv(np.vander(_QUAD_U, 3))
 
 
-def _refine_apex(t: np.ndarray, xy: np.ndarray, i: int, params: MetricsParams
-                 ) -> tuple[float, float, float]:
+def _refine_apex(t: np.ndarray, xy: np.ndarray, measured: np.ndarray, i: int,
+                 params: MetricsParams) -> tuple[float, float, float]:
     """Return the apex (time, x, y) refined between frames.
 
-    The head re-attaches at the apex (and may slip down at once), so y comes from the rising
-    samples ``i - 3 .. i``: the vertex of a quadratic, if concave and within one frame of
-    sample ``i``. x: once re-attached the head holds laterally (slip is down the wall), so if
-    the samples after ``i`` hold in x, x is their median; otherwise the quadratic in x at the
-    vertex time.
+    The head re-attaches at the apex (and may slip down at once), so y comes from the last four
+    measured rising samples (``i - 3 .. i`` without gaps): the vertex of a quadratic, if
+    concave and within one frame of sample ``i``. x: once re-attached the head holds
+    laterally (slip is down the wall), so if
+    the first ``hold_frames`` measured samples after ``i`` hold in x, x is their median;
+    otherwise the quadratic in x at the vertex time. Interpolated samples are left out of the
+    hold: a gap spanning the re-attachment is filled by a line from the last flight sample to
+    the held position, which would break the hold (or pull it) by up to a frame's sideways
+    travel, 2 mm and more in a lateral jump.
     """
     t_apex, x_apex, y_apex = float(t[i]), float(xy[i, 0]), float(xy[i, 1])
     w = params.hold_frames
-    after = xy[i + 1:i + 1 + w, 0]
+    seen = i + 1 + np.flatnonzero(measured[i + 1:i + 1 + 3 * w])[:w]
+    after = xy[seen, 0]
     held_x = len(after) == w and bool(np.isfinite(after).all()) and bool(
         np.ptp(after) < params.hold_tolerance)
     if held_x:
         ordered = np.sort(after)
         x_apex = 0.5 * float(ordered[(w - 1) // 2] + ordered[w // 2])
-    if i < 3 or not np.isfinite(xy[i - 3:i + 1]).all():
+    lo = max(i - 5, 0)
+    rise = lo + np.flatnonzero(measured[lo:i + 1])[-4:]  # interpolated samples bend the fit
+    if i < 1 or len(rise) < 4 or not np.isfinite(xy[rise]).all():
         return t_apex, x_apex, y_apex
-    tt = t[i - 3:i + 1] - t[i]
-    seg = xy[i - 3:i + 1]
-    dt = float(tt[-1] - tt[-2])
+    dt = float(t[i] - t[i - 1])
+    seg = xy[rise]
     # Least-squares quadratics in u = time / dt; the frame grid makes u = -3, -2, -1, 0.
-    u = tt / dt
-    uniform = abs(u[0] + 3.0) < 0.05 and abs(u[1] + 2.0) < 0.05  # np.allclose is slow here
+    u = (t[rise] - t[i]) / dt
+    uniform = rise[0] == i - 3 and abs(u[0] + 3.0) < 0.05 and abs(u[1] + 2.0) < 0.05
     fit = _QUAD_PINV if uniform else np.linalg.pinv(np.vander(u, 3))
     cy = fit @ seg[:, 1]
     if cy[0] >= 0.0:
@@ -340,7 +346,6 @@ def _refine_apex(t: np.ndarray, xy: np.ndarray, i: int, params: MetricsParams
     if not held_x:
         x_apex = float(np.polyval(fit @ seg[:, 0], uv))
     return float(t[i] + uv * dt), x_apex, float(np.polyval(cy, uv))
-
 
 
 def _direction(dx: float, threshold: float) -> Direction:
@@ -404,7 +409,7 @@ def detect_jumps(track: HeadTrack, params: MetricsParams, telemetry: Telemetry |
             break
         else:
             p1 = _median_xy(xy, settle_end - params.hold_frames, settle_end)
-        t_apex, x_apex, y_apex = _refine_apex(t, xy, apex, params)
+        t_apex, x_apex, y_apex = _refine_apex(t, xy, track.measured, apex, params)
         if after_frame is not None and track.frames[apex] <= after_frame:
             attach = t_apex
             continue

@@ -1,4 +1,4 @@
-"""Vicon Nexus CSV export: read the Trajectories section, write files in the same layout.
+"""Vicon Nexus CSV export: read the Trajectories and Devices sections, write the same layout.
 
 A Nexus export holds sections (Devices, Joints, Model Outputs, Trajectories, ...) separated by
 blank or comma-only lines. Each section has five header lines::
@@ -10,8 +10,14 @@ blank or comma-only lines. Each section has five header lines::
     ,,mm,mm,mm,mm,mm,mm
     1,0,12.3,45.6,78.9,,,
 
-An empty cell is an occluded sample. Trailing commas, ``;`` separators (with ``,`` decimal marks)
-and CRLF line ends are accepted. The data block is parsed by numpy in one call.
+An empty cell is an occluded sample. The Devices section has the same layout with one column
+per analog channel, grouped under a device output name (``Teensy - Current``), and ``Sub
+Frame`` counting the device samples within a capture frame (0..9 at 1 kHz under 100 Hz).
+
+Accepted as a lab produces them: CRLF line ends; ``;`` separators with ``,`` decimal marks
+(a European-locale Excel re-save); rows padded with trailing separators to the widest section
+(empty cells beyond the header's width are dropped; a non-empty one is an error naming the
+line). The data block is parsed by numpy in one call.
 """
 from __future__ import annotations
 
@@ -23,6 +29,7 @@ import pathlib
 import numpy as np
 
 SECTION = 'Trajectories'
+DEVICES = 'Devices'
 _HEADER_LINES = 5
 
 
@@ -53,6 +60,51 @@ class NexusTrajectories:
         return self.frames.astype(float) / self.rate
 
 
+@dataclass
+class NexusDevices:
+    """The Devices section: analog channels at the device rate, in the file's units."""
+
+    rate: float  # [Hz] device sample rate
+    frames: np.ndarray  # (K,) int capture frame numbers
+    sub_frames: np.ndarray  # (K,) int device sample within the frame
+    channels: list[str]  # channel names (the fields line)
+    groups: list[str]  # device output name of each channel
+    units: list[str]  # unit cell of each channel
+    values: np.ndarray  # (K, C); NaN = empty cell
+
+    def times(self, frame_rate: float) -> np.ndarray:
+        """Return the sample times [s] on the Trajectories time base (frame / frame rate).
+
+        :param frame_rate: the capture (Trajectories) rate [Hz].
+        """
+        return self.frames.astype(float) / frame_rate + self.sub_frames / self.rate
+
+    def index(self, name: str) -> int:
+        """Return the column of channel ``name`` (a channel name, or ``group:channel``).
+
+        :raises KeyError: naming the channels there are, if ``name`` is absent or ambiguous.
+        """
+        full = [f'{g}:{c}' for g, c in zip(self.groups, self.channels, strict=True)]
+        hits = [k for k, (c, f) in enumerate(zip(self.channels, full, strict=True))
+                if name in (c, f)]
+        if len(hits) != 1:
+            problem = 'is ambiguous' if hits else 'not found'
+            raise KeyError(f'Devices channel {name!r} {problem}: the section has {full}')
+        return hits[0]
+
+
+@dataclass
+class _Header:
+    """The five header lines of a section, split into cells (trailing padding removed)."""
+
+    sep: str
+    rate: float
+    names: list[str]  # the names line, padded to ncols
+    fields: list[str]
+    units: list[str]  # the units line, padded to ncols
+    ncols: int
+
+
 def _split(line: str, sep: str) -> list[str]:
     return [cell.strip() for cell in line.split(sep)]
 
@@ -69,56 +121,67 @@ def _find_section(lines: list[str], name: str) -> int:
     return -1
 
 
-def _parse_header(lines: list[str], start: int, source: str
-                  ) -> tuple[str, float, list[str], str, str, int]:
-    """Parse the five header lines at ``start``: sep, rate, labels, subject, units, ncols."""
+def _parse_header(lines: list[str], start: int, name: str, source: str) -> _Header:
+    """Split the five header lines of section ``name`` at ``start``; check rate and fields."""
     if start + _HEADER_LINES > len(lines):
-        raise NexusFormatError(len(lines), f'file ends inside the {SECTION} header: expected '
-                               'the rate, marker names, "Frame,Sub Frame,X,Y,Z" and units lines',
-                               source)
+        raise NexusFormatError(len(lines), f'file ends inside the {name} header: expected '
+                               'the rate, names, "Frame,Sub Frame,..." and units lines', source)
     fields_line = lines[start + 3]
     sep = ';' if fields_line.count(';') > fields_line.count(',') else ','
     rate_cells = _split(lines[start + 1], sep)
+    what = 'capture' if name == SECTION else name
     try:
         rate = float(rate_cells[0].replace(',', '.'))
     except ValueError:
-        raise NexusFormatError(start + 2, f'expected the capture rate [Hz], got '
+        raise NexusFormatError(start + 2, f'expected the {what} rate [Hz], got '
                                f'{lines[start + 1].strip()!r}', source) from None
     if not (math.isfinite(rate) and rate > 0.0):
-        raise NexusFormatError(start + 2, f'capture rate must be > 0 Hz, got {rate}', source)
-
+        raise NexusFormatError(start + 2, f'{what} rate must be > 0 Hz, got {rate}', source)
     fields = _split(fields_line, sep)
     while fields and fields[-1] == '':
         fields.pop()
-    if len(fields) < 5 or fields[0] != 'Frame' or fields[1] != 'Sub Frame':
-        raise NexusFormatError(start + 4, f'expected "Frame,Sub Frame,X,Y,Z,...", got '
+    if len(fields) < 3 or fields[0] != 'Frame' or fields[1] != 'Sub Frame':
+        raise NexusFormatError(start + 4, f'expected "Frame,Sub Frame,...", got '
                                f'{fields_line.strip()!r}', source)
-    axes = fields[2:]
+    ncols = len(fields)
+    pad = [''] * ncols
+    return _Header(sep, rate, (_split(lines[start + 2], sep) + pad)[:ncols], fields,
+                   (_split(lines[start + 4], sep) + pad)[:ncols], ncols)
+
+
+def _marker_header(head: _Header, start: int, source: str) -> tuple[list[str], str, str]:
+    """Check a Trajectories header: X,Y,Z triples, names, one unit; return labels, subject."""
+    axes = head.fields[2:]
     if len(axes) % 3 or any(axes[i:i + 3] != ['X', 'Y', 'Z'] for i in range(0, len(axes), 3)):
         raise NexusFormatError(start + 4, 'expected X,Y,Z column triples after "Frame,Sub '
                                f'Frame", got {",".join(axes)!r}', source)
     n_markers = len(axes) // 3
-    ncols = 2 + 3 * n_markers
-
-    name_cells = _split(lines[start + 2], sep) + [''] * ncols
+    cells = head.names
     labels, subject = [], ''
     for k in range(n_markers):
-        cell = name_cells[2 + 3 * k]
-        if not cell or any(name_cells[2 + 3 * k + j] for j in (1, 2)):
+        cell = cells[2 + 3 * k]
+        if not cell or any(cells[2 + 3 * k + j] for j in (1, 2)):
             raise NexusFormatError(start + 3, f'expected a "Subject:Marker" name followed by two '
                                    f'empty cells at column {3 + 3 * k}, got '
-                                   f'{name_cells[2 + 3 * k:5 + 3 * k]}', source)
+                                   f'{cells[2 + 3 * k:5 + 3 * k]}', source)
         subject, _, marker = cell.rpartition(':')
         labels.append(marker)
     if len(set(labels)) != len(labels):
         raise NexusFormatError(start + 3, f'duplicate marker names {labels}', source)
 
-    unit_cells = [c for c in _split(lines[start + 4], sep)[2:ncols] if c]
-    units = unit_cells[0] if unit_cells else ''
-    if units not in ('mm', 'm') or any(c != units for c in unit_cells):
+    unit_cells = head.units[2:]
+    units = unit_cells[0]
+    if units not in ('mm', 'm'):
         raise NexusFormatError(start + 5, f'expected a units row of "mm" or "m" cells, got '
-                               f'{lines[start + 4].strip()!r}', source)
-    return sep, rate, labels, subject, units, ncols
+                               f'{",".join(head.units)!r}', source)
+    for k, label in enumerate(labels):
+        own = unit_cells[3 * k:3 * k + 3]
+        if any(c != units for c in own):
+            raise NexusFormatError(start + 5, f'marker {label!r} (columns {3 + 3 * k}-'
+                                   f'{5 + 3 * k}) has units {own}, the first marker '
+                                   f'{labels[0]!r} has {units!r}: one unit for all markers',
+                                   source)
+    return labels, subject, units
 
 
 def _data_end(lines: list[str], first: int) -> int:
@@ -134,11 +197,9 @@ def _locate_bad_row(block: list[str], first_line: int, sep: str, ncols: int,
     """Find the first row numpy refused and say what was wrong (error path only)."""
     for k, line in enumerate(block):
         cells = _split(line, sep)
-        if len(cells) == ncols + 1 and cells[-1] == '':
-            cells.pop()
         if len(cells) != ncols:
             return NexusFormatError(first_line + k, f'expected {ncols} cells (Frame, Sub Frame '
-                                    f'and {ncols - 2} coordinates), got {len(cells)}', source)
+                                    f'and {ncols - 2} values), got {len(cells)}', source)
         for j, cell in enumerate(cells):
             if j < 2 and not cell:
                 return NexusFormatError(first_line + k, 'expected a frame number, got an '
@@ -151,12 +212,36 @@ def _locate_bad_row(block: list[str], first_line: int, sep: str, ncols: int,
     return NexusFormatError(first_line, 'could not parse the data block', source)
 
 
+def _unpad(block: list[str], first_line: int, sep: str, ncols: int, source: str) -> list[str]:
+    """Drop trailing empty cells beyond ``ncols``; a non-empty one is an error naming the line.
+
+    Rows shorter than ``ncols`` are left for :func:`_locate_bad_row` to report.
+    """
+    extra = [line.count(sep) - (ncols - 1) for line in block]
+    if not any(e > 0 for e in extra):
+        return block
+    out = []
+    for k, (line, e) in enumerate(zip(block, extra, strict=True)):
+        if e > 0:
+            cut = len(line)
+            for _ in range(e):
+                cut = line.rindex(sep, 0, cut)
+            if line[cut:].strip(sep + ' \t'):
+                cells = _split(line, sep)
+                col = next(j for j in range(len(cells) - 1, ncols - 1, -1) if cells[j])
+                raise NexusFormatError(first_line + k, f'expected {ncols} cells (Frame, Sub '
+                                       f'Frame and {ncols - 2} values) and empty padding, got '
+                                       f'{cells[col]!r} in column {col + 1}', source)
+            line = line[:cut]
+        out.append(line)
+    return out
+
+
 def _parse_block(block: list[str], first_line: int, sep: str, ncols: int,
                  source: str) -> np.ndarray:
     """Parse the data rows into an (N, ncols) float array with NaN for empty cells."""
+    block = _unpad(block, first_line, sep, ncols, source)
     text = '\n'.join(block) + '\n'
-    if block[0].count(sep) == ncols:  # one separator more than cells: trailing separators
-        text = text.replace(sep + '\n', '\n')
     if sep == ';':
         text = text.replace(',', '.').replace(';', ',')
     # Empty cells become 'nan'; two passes because str.replace does not overlap matches.
@@ -175,6 +260,16 @@ def _parse_block(block: list[str], first_line: int, sep: str, ncols: int,
     return data
 
 
+def _section(lines: list[str], start: int, name: str, source: str
+             ) -> tuple[_Header, np.ndarray]:
+    head = _parse_header(lines, start, name, source)
+    first = start + _HEADER_LINES
+    end = _data_end(lines, first)
+    if end == first:
+        raise NexusFormatError(first + 1, 'expected data rows after the units line', source)
+    return head, _parse_block(lines[first:end], first + 1, head.sep, head.ncols, source)
+
+
 def parse_nexus(text: str, source: str = '') -> NexusTrajectories:
     """Parse the Trajectories section of a Nexus CSV export given as text.
 
@@ -188,46 +283,98 @@ def parse_nexus(text: str, source: str = '') -> NexusTrajectories:
     if start < 0:
         raise NexusFormatError(1, f'no "{SECTION}" section: expected a line "{SECTION}" '
                                'followed by the rate, names, fields and units lines', source)
-    sep, rate, labels, subject, units, ncols = _parse_header(lines, start, source)
-    first = start + _HEADER_LINES
-    end = _data_end(lines, first)
-    if end == first:
-        raise NexusFormatError(first + 1, 'expected data rows after the units line', source)
-    data = _parse_block(lines[first:end], first + 1, sep, ncols, source)
+    head = _parse_header(lines, start, SECTION, source)
+    labels, subject, units = _marker_header(head, start, source)
+    _, data = _section(lines, start, SECTION, source)
     n = data.shape[0]
-    return NexusTrajectories(rate=rate, frames=data[:, 0].astype(np.int64),
+    return NexusTrajectories(rate=head.rate, frames=data[:, 0].astype(np.int64),
                              sub_frames=data[:, 1].astype(np.int64), markers=labels,
                              positions=data[:, 2:].reshape(n, len(labels), 3), units=units,
                              subject=subject)
 
 
+def parse_devices(text: str, source: str = '') -> NexusDevices | None:
+    """Parse the Devices section (analog channels) of a Nexus CSV export; None if absent.
+
+    :raises NexusFormatError: naming the line and what was expected.
+    """
+    lines = text.splitlines()
+    start = _find_section(lines, DEVICES)
+    if start < 0:
+        return None
+    head, data = _section(lines, start, DEVICES, source)
+    groups, group = [], ''
+    for cell in head.names[2:]:
+        group = cell or group  # a device output's name heads its first column only
+        groups.append(group)
+    return NexusDevices(rate=head.rate, frames=data[:, 0].astype(np.int64),
+                        sub_frames=data[:, 1].astype(np.int64), channels=head.fields[2:],
+                        groups=groups, units=head.units[2:], values=data[:, 2:])
+
+
+def _read_text(path: pathlib.Path) -> str:
+    raw = path.read_bytes()
+    try:
+        return raw.decode('utf-8-sig')
+    except UnicodeDecodeError:
+        return raw.decode('latin-1')
+
+
 def read_nexus(path: str | pathlib.Path) -> NexusTrajectories:
-    """Read a Nexus CSV export file.
+    """Read the Trajectories of a Nexus CSV export file.
 
     :raises NexusFormatError: on a malformed file (line number and expectation in the message).
     :raises OSError: if the file cannot be read.
     """
     path = pathlib.Path(path)
-    raw = path.read_bytes()
-    try:
-        text = raw.decode('utf-8-sig')
-    except UnicodeDecodeError:
-        text = raw.decode('latin-1')
-    return parse_nexus(text, source=str(path))
+    return parse_nexus(_read_text(path), source=str(path))
+
+
+def read_nexus_file(path: str | pathlib.Path
+                    ) -> tuple[NexusTrajectories, NexusDevices | None]:
+    """Read the Trajectories and, if present, the Devices section of a Nexus CSV export.
+
+    :raises NexusFormatError: on a malformed file (line number and expectation in the message).
+    :raises OSError: if the file cannot be read.
+    """
+    path = pathlib.Path(path)
+    text = _read_text(path)
+    return parse_nexus(text, source=str(path)), parse_devices(text, source=str(path))
+
+
+def _device_lines(dev: NexusDevices, sep: str, decimals: int) -> list[str]:
+    names, last = [], None
+    for g in dev.groups:
+        names.append('' if g == last else g)
+        last = g
+    cells = np.char.mod(f'%.{decimals}f', dev.values)
+    cells[~np.isfinite(dev.values)] = ''
+    if sep == ';':
+        cells = np.char.replace(cells, '.', ',')
+    index = np.stack([dev.frames.astype(str), dev.sub_frames.astype(str)], axis=1)
+    rows = np.concatenate([index, cells], axis=1)
+    return [DEVICES, f'{dev.rate:g}', sep * 2 + sep.join(names),
+            sep.join(['Frame', 'Sub Frame', *dev.channels]), sep * 2 + sep.join(dev.units),
+            *(sep.join(row) for row in rows.tolist())]
 
 
 def format_nexus(traj: NexusTrajectories, *, sep: str = ',', newline: str = '\n',
                  trailing_comma: bool = False, preamble: bool = True,
-                 decimals: int = 5) -> str:
+                 decimals: int = 5, devices: NexusDevices | None = None,
+                 pad: bool = False) -> str:
     """Return ``traj`` as the text of a Nexus CSV export (NaN written as empty cells).
 
-    :param preamble: write a Devices section before Trajectories, as Nexus does.
+    :param preamble: write a Devices section before Trajectories, as Nexus does (``devices``,
+        or a two-sample force plate stand-in).
+    :param pad: pad every line with separators to the widest section, as an Excel re-save.
     """
     n, m = traj.positions.shape[:2]
     tail = sep if trailing_comma else ''
     prefix = f'{traj.subject}:' if traj.subject else ''
     out: list[str] = []
-    if preamble:
+    if devices is not None:
+        out += _device_lines(devices, sep, decimals) + ['']
+    elif preamble:
         out += ['Devices', '1000', f'{sep}{sep}Force Plate 1 - Force{sep}{sep}',
                 f'Frame{sep}Sub Frame{sep}Fx{sep}Fy{sep}Fz', f'{sep}{sep}N{sep}N{sep}N',
                 f'1{sep}0{sep}0{sep}0{sep}0', f'1{sep}1{sep}0{sep}0{sep}0', sep * 4]
@@ -242,6 +389,9 @@ def format_nexus(traj: NexusTrajectories, *, sep: str = ',', newline: str = '\n'
     index = np.stack([traj.frames.astype(str), traj.sub_frames.astype(str)], axis=1)
     rows = np.concatenate([index, cells], axis=1)
     out += [sep.join(row) + tail for row in rows.tolist()]
+    if pad:
+        width = max(line.count(sep) for line in out)
+        out = [line + sep * (width - line.count(sep)) for line in out]
     return newline.join(out) + newline
 
 
