@@ -10,7 +10,7 @@ demo: setup
 	@$(ENV) && ros2 run trident_bringup demo $(ARGS)
 
 test: setup
-	@$(ENV) && ruff check . && python -m pytest --reruns 2 --reruns-delay 1 $(ARGS)
+	@$(ENV) && ruff check . && python -m pytest $(ARGS)
 
 lint: setup
 	@$(ENV) && ruff check .

@@ -82,9 +82,9 @@ def start_bringup(processes, tmp_path, *args):
     print(set_motors(True, timeout=40.0))
     log = tmp_path / 'logs' / 'record.log'
     deadline = time.monotonic() + 30.0
-    while time.monotonic() < deadline and not all(
-            f'recording {t} ' in log.read_text() for t in BACKEND_TOPICS | GAIT_TOPICS):
-        time.sleep(0.1)
+    while not all(f'recording {t} ' in log.read_text() for t in BACKEND_TOPICS | GAIT_TOPICS):
+        assert time.monotonic() < deadline, log.read_text()
+        time.sleep(0.1)  # polling a log file: nothing to block on
     return proc
 
 

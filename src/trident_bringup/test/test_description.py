@@ -1,9 +1,9 @@
 """The one node-set description, and the launch file that is built from it."""
 from __future__ import annotations
 
-import ast
 import importlib.util
 import pathlib
+import sys
 
 import pytest
 
@@ -96,11 +96,68 @@ def test_bringup_flags_are_the_launch_arguments():
     assert all(helps[a.name] == a.description and a.description for a in LAUNCH_ARGUMENTS)
 
 
-def test_launch_file_declares_every_argument_from_the_description():
-    tree = ast.parse(LAUNCH_FILE.read_text())
-    imported = {a.name for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)
-                and n.module == 'trident_bringup.description' for a in n.names}
-    assert {'describe', 'LAUNCH_ARGUMENTS', 'BringupOptions'} <= imported
+class _Action:
+    """Stand-in for a launch action class: keeps its constructor arguments."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        self.args, self.kwargs = args, kwargs
+
+
+class _Configuration(_Action):
+    def perform(self, context: dict) -> str:
+        return context[self.args[0]]
+
+
+def _fake_launch_modules(monkeypatch) -> None:
+    """Minimal launch / launch_ros so the launch file runs where they are not installed.
+
+    Only the framework is stood in for; the launch file's own code (argument declarations, the
+    node list from the bringup description) runs for real and is observed through the actions.
+    """
+    import types
+    launch = types.ModuleType('launch')
+    launch.LaunchContext = dict
+    launch.LaunchDescription = _Action
+    actions = types.ModuleType('launch.actions')
+    actions.DeclareLaunchArgument = type('DeclareLaunchArgument', (_Action,), {})
+    actions.ExecuteProcess = type('ExecuteProcess', (_Action,), {})
+    actions.OpaqueFunction = type('OpaqueFunction', (_Action,), {})
+    substitutions = types.ModuleType('launch.substitutions')
+    substitutions.LaunchConfiguration = _Configuration
+    launch_ros = types.ModuleType('launch_ros')
+    ros_actions = types.ModuleType('launch_ros.actions')
+    ros_actions.Node = type('Node', (_Action,), {})
+    for name, module in (('launch', launch), ('launch.actions', actions),
+                         ('launch.substitutions', substitutions), ('launch_ros', launch_ros),
+                         ('launch_ros.actions', ros_actions)):
+        monkeypatch.setitem(sys.modules, name, module)
+
+
+def test_launch_file_declares_the_bringup_flags_and_starts_their_node_set(monkeypatch):
+    """The launch arguments are the bringup flags (listed here by hand, as a user types them).
+
+    With ``backend:=emulator record:=true`` the launch file starts, in order: the recorder,
+    the Teensy emulator (a plain process, not a ROS node), the driver, the mocap and the gait
+    nodes.
+    """
+    _fake_launch_modules(monkeypatch)  # also where launch is installed: the same check
+    spec = importlib.util.spec_from_file_location('trident_launch_fake', LAUNCH_FILE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    entities = module.generate_launch_description().args[0]
+    declared = [(e.args[0], e.kwargs['default_value']) for e in entities[:-1]]
+    assert declared == [('backend', 'sim'), ('port', ''), ('record', 'false'), ('bag', ''),
+                        ('real_time_factor', '1.0'), ('telemetry_rate', '200.0'),
+                        ('config', '')]
+    assert all(e.kwargs['description'] for e in entities[:-1])
+    context = {name: default for name, default in declared}
+    context.update(backend='emulator', record='true')
+    started = entities[-1].kwargs['function'](context)
+    kinds = [(type(a).__name__, a.kwargs.get('executable') or a.kwargs.get('name'))
+             for a in started]
+    assert kinds == [('Node', 'record'), ('ExecuteProcess', 'teensy_emulator'),
+                     ('Node', 'driver_node'), ('Node', 'mocap_node'), ('Node', 'gait_node')]
+    assert started[1].kwargs['cmd'][:4] == ['ros2', 'run', 'trident_driver', 'teensy_emulator']
 
 
 @pytest.mark.skipif(importlib.util.find_spec('launch_ros') is None,

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import pathlib
+import re
 import signal
 import struct
 import subprocess
@@ -63,8 +64,28 @@ def record_joint_states(processes, make_node, executor, spin, bag, *args):
     return rec, pub
 
 
+def wait_written(processes, rec, count: int, timeout: float = 60.0) -> None:
+    """Wait until the recorder reports ``count`` messages written, in closed chunks.
+
+    The recorder prints ``written N messages`` when its input pauses (see record.py).
+    """
+    pattern = re.compile(r'^written (\d+) messages$', re.M)
+    deadline = time.monotonic() + timeout
+    while True:
+        seen = [int(n) for n in pattern.findall(processes.output(rec))]
+        if seen and max(seen) >= count:
+            return
+        assert rec.poll() is None, processes.output(rec)
+        assert time.monotonic() < deadline, (
+            f'recorder wrote {max(seen, default=0)} of {count} messages within {timeout} s')
+        time.sleep(0.02)  # polling a log file: nothing to block on
+
+
 def publish_paced(pub, stamps) -> None:
-    """Publish at about 5 kHz so the publisher's KEEP_LAST history never wraps."""
+    """Publish at about 5 kHz so the publisher's KEEP_LAST history never wraps.
+
+    The pauses are load shaping, not synchronisation: completion is awaited by wait_written.
+    """
     for i in stamps:
         pub.publish(joint_state(i))
         if i % 50 == 0:
@@ -114,7 +135,7 @@ def test_recorder_writes_every_message_as_published(make_node, executor, spin, p
             pub_diag.publish(diag)
         if i % 50 == 0:
             executor.spin_once(timeout_sec=0.001)
-    time.sleep(1.0)
+    wait_written(processes, rec, 300 + 30 + 3)
     assert processes.stop(rec) == 0, processes.output(rec)
 
     got = read_bag(bag)
@@ -142,7 +163,7 @@ def test_recorder_splits_by_size_into_readable_files(make_node, executor, spin, 
     bag = tmp_path / 'split'
     rec, pub = record_joint_states(processes, make_node, executor, spin, bag, '-b', '100000')
     publish_paced(pub, range(3000))
-    time.sleep(1.0)
+    wait_written(processes, rec, 3000)
     assert processes.stop(rec) == 0, processes.output(rec)
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     files = meta['relative_file_paths']
@@ -155,12 +176,15 @@ def test_recorder_splits_by_size_into_readable_files(make_node, executor, spin, 
     assert [m.header.stamp.sec for m in got] == list(range(3000))
 
 
+@pytest.mark.timing
 def test_kill9_recorder_then_recover_keeps_every_flushed_message(make_node, executor, spin,
                                                                  processes, tmp_path):
     bag = tmp_path / 'crash'
     rec, pub = record_joint_states(processes, make_node, executor, spin, bag)
     publish_paced(pub, range(1000))
-    time.sleep(1.5)  # idle longer than the chunk period: these are all in closed chunks
+    wait_written(processes, rec, 1000)  # reported once they are all in closed chunks
+    # Timing-bound on purpose: a kill -9 loses the open chunk, and what a chunk holds is set by
+    # the recorder's 0.5 s chunk period, so "at most one period lost" needs a paced stream.
     for i in range(1000, 1300):  # steady 200 Hz: a chunk is closed every 0.5 s
         pub.publish(joint_state(i))
         time.sleep(0.005)
@@ -196,7 +220,7 @@ def test_recorder_keeps_latched_events_published_before_it_started(make_node, ex
     bag = tmp_path / 'late'
     rec = processes.start('trident_bringup', 'record', '-o', str(bag), names.JUMP_METRICS)
     wait_matched(spin, executor, [pub])
-    spin(executor, lambda: False, 1.0)
+    wait_written(processes, rec, 3)  # the late-joining reader got the three latched events
     assert processes.stop(rec) == 0, processes.output(rec)
     got = read_bag(bag)[names.JUMP_METRICS]
     assert [m.jump_index for m in got] == [0, 1, 2]

@@ -33,6 +33,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _report_written(count: int) -> None:
+    # Printed when the stream pauses, so a user (or a test) sees that everything sent so far
+    # is on disk; a steady stream prints nothing.
+    print(f'written {count} messages', flush=True)
+
+
 def main(args: list[str] | None = None) -> int:
     """Run the recorder until Ctrl-C / SIGTERM, then close the bag."""
     argv = rclpy.utilities.remove_ros_args(sys.argv if args is None else ['record', *args])
@@ -51,7 +57,8 @@ def main(args: list[str] | None = None) -> int:
         return 2
     try:
         session = RecordSession(options.output or default_bag_name(),
-                                SplitPolicy(options.max_bag_size, options.max_bag_duration))
+                                SplitPolicy(options.max_bag_size, options.max_bag_duration),
+                                on_idle=_report_written)
     except RecordError as exc:
         print(f'record: {exc}', file=sys.stderr)
         return 1

@@ -1,7 +1,7 @@
 """Recording core: topic selection and the writer thread fed from the subscriptions (no rclpy)."""
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 import datetime
 import fnmatch
@@ -51,8 +51,16 @@ class RecordSession:
     """Own a bag and the writer thread; ``put`` is the only hot-path call (a queue put)."""
 
     def __init__(self, path: str | pathlib.Path, split: SplitPolicy = SplitPolicy(),
-                 chunk_period: float = CHUNK_PERIOD) -> None:
+                 chunk_period: float = CHUNK_PERIOD,
+                 on_idle: Callable[[int], None] | None = None) -> None:
+        """Create the bag and start the writer thread.
+
+        :param on_idle: called from the writer thread with the count of messages written when
+            the stream has paused for ``chunk_period`` and everything written so far is in
+            closed, flushed chunks (once per pause).
+        """
         self.path = pathlib.Path(path)
+        self._on_idle = on_idle
         try:
             self._bag = BagWriter(self.path, make_typestore(), split=split,
                                   chunk_period=chunk_period)
@@ -88,12 +96,16 @@ class RecordSession:
         get = self._queue.get
         bag = self._bag
         conns = self._connections
+        reported = 0
         try:
             while True:
                 try:
                     kind, handle, payload = get(timeout=bag.chunk_period)
                 except queue.Empty:
-                    bag.flush_chunk()
+                    bag.flush_chunk(force=True)
+                    if self._on_idle is not None and self.written != reported:
+                        reported = self.written
+                        self._on_idle(reported)
                     continue
                 if kind == _MSG:
                     bag.write(conns[handle], payload[0], payload[1])

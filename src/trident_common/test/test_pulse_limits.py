@@ -19,8 +19,18 @@ def test_paper_regimes_are_within_limits():
 
 
 def test_no_load_speed_scales_with_supply_voltage():
-    # 410 RPM at 6 V -> 751.7 RPM = 78.7 rad/s at 11 V
-    assert PulseLimits().omega_max == pytest.approx(410 * 2 * math.pi / 60 * 11 / 6)
+    """The pulse speed limit is the no-load speed at the 11 V supply, worked out by hand.
+
+    410 RPM at 6 V (Pololu 2361) is 410 / 60 rev/s * 6.2832 rad/rev = 42.935 rad/s; at 11 V a
+    DC motor's no-load speed scales with voltage: 42.935 * 11 / 6 = 78.714 rad/s (4510 deg/s).
+    """
+    assert PulseLimits().omega_max == pytest.approx(78.714, abs=1e-3)
+    # The same limit seen through validation: just under it passes, just over it is refused.
+    assert validate_pulse(ok_pulse(omega_c=78.70, omega_e=78.70)).omega_c == 78.70
+    with pytest.raises(PulseError, match=r'\|omega_c\| 78\.73 rad/s exceeds .* 78\.71 rad/s'):
+        validate_pulse(ok_pulse(omega_c=-78.73))
+    with pytest.raises(PulseError, match=r'omega_e 78\.73 rad/s exceeds'):
+        validate_pulse(ok_pulse(omega_e=78.73))
 
 
 @pytest.mark.parametrize('field,value,match', [

@@ -135,7 +135,14 @@ def test_markers_give_wall_head_pose_jumps_and_diagnostics(rig) -> None:
     _check_jumps(r, truth)
     expected = len(t) - len(drop) - len(occlude)
     assert r.spin(r.executor, lambda: len(r.poses) >= expected, 3.0)
-    r.spin(r.executor, lambda: False, 0.3)  # nothing more may arrive
+    # Nothing more may arrive: poses come in frame order, so once a sentinel frame's pose is
+    # here, no pose of an earlier frame is still on its way.
+    sentinel = _marker_msgs(t[-1:] + 0.01, head[-1:], theta[-1:])[0]
+    sentinel.frame_number = 1000 + len(t)
+    r.pump(pub, [sentinel], batch=1)
+    assert r.spin(r.executor, lambda: len(r.poses) > expected, 3.0)
+    assert r.poses[-1].header.stamp == sentinel.header.stamp
+    r.poses.pop()
     # Dropped frames and frames with too few markers give no pose; a frame with one marker
     # hidden is fitted from the learned layout; all are the head point in 'wall'.
     assert len(r.poses) == expected
@@ -156,7 +163,7 @@ def test_markers_give_wall_head_pose_jumps_and_diagnostics(rig) -> None:
     assert r.spin(r.executor, lambda: len(r.diags) >= 1, 3.0)
     assert r.spin(r.executor, lambda: r.diag_value('dropped frames (total)') == '4', 3.0)
     assert float(r.diag_value('latency max [s]')) > 0.0
-    assert r.diag_value('frames (total)') == str(len(t) - len(drop))
+    assert r.diag_value('frames (total)') == str(len(t) - len(drop) + 1)  # + the sentinel
 
 
 def test_pose_input_in_millimetres(rig) -> None:

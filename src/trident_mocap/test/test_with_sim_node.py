@@ -83,7 +83,12 @@ def test_live_metrics_from_sim_node_match_the_model_and_the_offline_analysis(
         # The last jump is reported once its settle window (0.3 s) and the gap margin passed.
         assert spin_until(lambda: len(got['jumps']) >= len(PULSES), 10.0), (
             processes.output(mocap))
-        spin_until(lambda: False, 0.5)  # keep recording a little past the last report
+        # Offline analysis below needs what the node had when it reported the last jump: its
+        # settle window and gap margin (0.43 s after the apex), in the test's own recording.
+        last = got['jumps'][len(PULSES) - 1]
+        end = last.start_time + last.duration + 0.5
+        assert spin_until(lambda: min(stamp_seconds(got[k][-1].header.stamp)
+                                      for k in ('markers', 'joints', 'motors')) >= end, 10.0)
     finally:
         ex.remove_node(node)
         ex.shutdown()
