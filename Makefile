@@ -2,7 +2,7 @@
 SHELL := /bin/bash
 ENV := source env/activate.sh
 
-.PHONY: setup demo test lint bench clean
+.PHONY: setup demo test test-fast lint bench clean
 setup:
 	@bash env/setup.sh
 
@@ -11,6 +11,10 @@ demo: setup
 
 test: setup
 	@$(ENV) && ruff check . && python -m pytest $(ARGS)
+
+# The edit-test loop: pure-core tests only (no DDS, no pty, no processes), under 30 s.
+test-fast: setup
+	@$(ENV) && python -m pytest --fast -q $(ARGS)
 
 lint: setup
 	@$(ENV) && ruff check .

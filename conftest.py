@@ -21,10 +21,68 @@ ROOT = pathlib.Path(__file__).resolve().parent
 _DOMAINS = itertools.count(random.Random(os.getpid() ^ time.time_ns()).randrange(100))
 
 
+# A test using any of these (directly or through another fixture) talks DDS or runs child
+# processes; it is marked 'integration' automatically and left out of `make test-fast`.
+INTEGRATION_FIXTURES = frozenset({'ros_domain', 'rclpy_context', 'make_node', 'executor',
+                                  'processes'})
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption('--fast', action='store_true',
+                     help='pure-core tests only (make test-fast): deselect tests marked '
+                     'integration or slow, and skip a test that starts a process, opens a pty '
+                     'or initialises rclpy without being marked')
+
+
 def pytest_configure(config: pytest.Config) -> None:
     """Undo an inherited SIG_IGN for SIGINT (a run started with `&`), so child nodes get it."""
     # An ignored SIGINT is inherited across exec; a handled one is reset to the default.
     signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Mark tests that use the DDS / process fixtures; with --fast, keep only the others."""
+    for item in items:
+        if INTEGRATION_FIXTURES & set(getattr(item, 'fixturenames', ())):
+            item.add_marker(pytest.mark.integration)
+    if not config.getoption('--fast'):
+        return
+    keep, drop = [], []
+    for item in items:
+        marked = item.get_closest_marker('integration') or item.get_closest_marker('slow')
+        (drop if marked else keep).append(item)
+    if drop:
+        config.hook.pytest_deselected(items=drop)
+        items[:] = keep
+
+
+@pytest.fixture(autouse=True)
+def _pure_core_guard(request: pytest.FixtureRequest,
+                     monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """Under --fast, refuse processes, ptys and rclpy: such a test is skipped, with a reason.
+
+    So the fast selection cannot rot: a test that spawns a node without the fixtures (or an
+    unmarked pty test) stops at its first process / pty / rclpy.init and is reported as a skip
+    asking for the marker, instead of slowing `make test-fast` down or hanging it.
+    """
+    if not request.config.getoption('--fast'):
+        yield
+        return
+
+    def refuse(what: str) -> Callable[..., object]:
+        def call(*_args: object, **_kwargs: object) -> object:
+            # Skipped (a BaseException) gets through the test's own except clauses.
+            pytest.skip(f'{request.node.name} {what}: an integration test, run by make test; '
+                        'mark it @pytest.mark.integration to leave it out of make test-fast')
+        return call
+
+    import pty
+    monkeypatch.setattr(subprocess.Popen, '__init__', refuse('starts a process'))
+    monkeypatch.setattr(os, 'openpty', refuse('opens a pty'))
+    monkeypatch.setattr(pty, 'openpty', refuse('opens a pty'))
+    if 'rclpy' in sys.modules:
+        monkeypatch.setattr(sys.modules['rclpy'], 'init', refuse('initialises rclpy'))
+    yield
 
 
 def _claim_domain() -> tuple[int, object]:

@@ -38,6 +38,7 @@ def test_stop_reports_a_failed_disable_and_still_stops_everything(ros_domain, tm
     assert bringup.running == []
 
 
+@pytest.mark.integration  # runs the installed executable as a process
 def test_missing_executable_is_named_and_nothing_is_left(tmp_path):
     ok = NodeSpec('trident_bringup', 'record', 'trident_recorder',
                   arguments=('-o', str(tmp_path / 'bag')))

@@ -229,6 +229,7 @@ def test_recorder_keeps_latched_events_published_before_it_started(make_node, ex
     assert offered[0]['durability'] == 'transient_local'
 
 
+@pytest.mark.integration  # runs the installed executable as a process
 def test_record_and_replay_name_bad_input_and_exit_nonzero(tmp_path):
     bindir = ROOT / 'install/trident_bringup/lib/trident_bringup'
     (tmp_path / 'exists').mkdir()

@@ -325,6 +325,7 @@ def test_bag_of_a_simulated_climb_gives_the_sim_metrics(recording, tmp_path, sto
         assert jump.motor_work == pytest.approx(ref.work_signed, rel=0.15)
 
 
+@pytest.mark.integration  # runs the installed executable as a process
 def test_analyze_cli_writes_table_summary_and_plots(recording, tmp_path) -> None:
     bag = tmp_path / 'bag'
     _write_bag(recording, bag, StoragePlugin.MCAP)
@@ -350,6 +351,7 @@ def test_analyze_cli_writes_table_summary_and_plots(recording, tmp_path) -> None
         assert (out / png).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
 
 
+@pytest.mark.integration  # runs the installed executable as a process
 def test_analyze_cli_reports_a_malformed_file(tmp_path) -> None:
     bad = tmp_path / 'bad.csv'
     bad.write_text('Trajectories\n100\n,,T:head1,,\nFrame,Sub Frame,X,Y,Z\n'
