@@ -69,13 +69,15 @@ fi
 want_build=$( (cd src && find . -type f ! -name '*.py' ! -name '*.pyc' ! -path '*/test/*' \
     ! -path '*/__pycache__/*' | sort;
   find . -type f \( -name '*.msg' -o -name '*.srv' -o -name '*.action' -o -name 'package.xml' \
-    -o -name 'setup.py' -o -name 'setup.cfg' -o -name 'CMakeLists.txt' \) | sort | xargs cat) \
+    -o -name 'setup.py' -o -name 'setup.cfg' -o -name 'CMakeLists.txt' \) | sort | xargs cat;
+  cat ../tests/package.xml ../tests/setup.py) \
   | sha256sum | cut -c1-16)
 if [ "$(cat "$stamp_dir/build" 2>/dev/null)" != "$want_build" ] || [ ! -f install/local_setup.bash ]; then
   echo "[setup] colcon build"
-  colcon --log-base log build --symlink-install --base-paths src \
+  # tests/ is the test-only package trident_tests (the end-to-end tests), for colcon test.
+  colcon --log-base log build --symlink-install --base-paths src tests \
     --event-handlers console_cohesion- summary+ \
-    --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$venv/bin/python" \
+    --cmake-args -DBUILD_TESTING=ON -DPython3_EXECUTABLE="$venv/bin/python" \
     > log/colcon-build.txt 2>&1 || { tail -60 log/colcon-build.txt >&2; exit 1; }
   tail -3 log/colcon-build.txt
   echo "$want_build" > "$stamp_dir/build"
