@@ -27,8 +27,9 @@ def test_stop_reports_a_failed_disable_and_still_stops_everything(ros_domain, tm
     pid = bringup.running[0].process.pid
     log = tmp_path / 'logs' / 'record.log'
     deadline = time.monotonic() + 20.0
-    while 'recording to' not in log.read_text() and time.monotonic() < deadline:
-        time.sleep(0.05)
+    while 'recording to' not in log.read_text():
+        assert time.monotonic() < deadline, log.read_text()
+        time.sleep(0.05)  # polling a log file: nothing to block on
     bringup.stop()
     assert calls == ['disable']
     assert any('could not disable the motors: no backend serves /trident/enable' in line

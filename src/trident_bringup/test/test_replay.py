@@ -1,8 +1,6 @@
 """Replay over DDS: MCAP bags of this project and sqlite3 bags with standard types."""
 from __future__ import annotations
 
-import time
-
 import pytest
 from rclpy.serialization import serialize_message
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -49,12 +47,18 @@ def write_sqlite_bag(path, n=40):
 
 
 class Inbox:
+    """Received messages with their publish times [s] (the replayer's clock, not ours).
+
+    The source timestamp is taken by the publisher when replay sends the message, so the span
+    measures replay's pacing and not when this test's executor got round to the callback.
+    """
+
     def __init__(self, node, msg_type, topic):
         self.items: list[tuple[float, object]] = []
         node.create_subscription(msg_type, topic, self.on_msg, qos.TELEMETRY)
 
-    def on_msg(self, msg):
-        self.items.append((time.monotonic(), msg))
+    def on_msg(self, msg, info):
+        self.items.append((info['source_timestamp'] * 1e-9, msg))
 
 
 def test_pacer_scales_bag_time_by_rate():
@@ -73,6 +77,10 @@ def test_bag_source_names_a_missing_topic(tmp_path):
         BagSource(tmp_path / 'missing')
 
 
+# Timing-bound on purpose: the pacing is what is tested. Publish stamps (see Inbox) keep the
+# test's own scheduling out of it; replay schedules by absolute deadlines, so load delays a
+# message, it does not stretch the span.
+@pytest.mark.timing
 @pytest.mark.parametrize('writer', [write_mcap_bag, write_sqlite_bag], ids=['mcap', 'sqlite3'])
 def test_replay_republishes_every_message_with_scaled_timing(writer, make_node, executor, spin,
                                                              processes, tmp_path):
