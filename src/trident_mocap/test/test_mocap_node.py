@@ -163,7 +163,10 @@ def test_markers_give_wall_head_pose_jumps_and_diagnostics(rig) -> None:
     assert r.spin(r.executor, lambda: len(r.diags) >= 1, 3.0)
     assert r.spin(r.executor, lambda: r.diag_value('dropped frames (total)') == '4', 3.0)
     assert float(r.diag_value('latency max [s]')) > 0.0
-    assert r.diag_value('frames (total)') == str(len(t) - len(drop) + 1)  # + the sentinel
+    # Diagnostics are periodic: wait for one that counts every frame (+ the sentinel).
+    total = str(len(t) - len(drop) + 1)
+    assert r.spin(r.executor, lambda: r.diag_value('frames (total)') == total, 5.0), (
+        r.diag_value('frames (total)'))
 
 
 def test_pose_input_in_millimetres(rig) -> None:
