@@ -101,6 +101,38 @@ def test_motor_work_and_efficiency_from_currents() -> None:
         assert jump.specific_resistance == pytest.approx(1.0 / expected)
 
 
+def test_currents_that_start_late_are_unknown_before_not_held_constant() -> None:
+    """A motor-current stream that began mid-way (a late subscription) invents nothing.
+
+    Joint states cover the whole capture; currents only from just after the first jump's
+    lift-off, and at first during the pulse (1.6 A). Held back to the start, that current
+    would make the first stance all 'torque on' and its onset the stance start. Instead: the
+    first jump's work is unknown (NaN) and its onset comes from the samples with currents;
+    the later jumps, fully covered, get the exact work.
+    """
+    t, xy, _ = staircase(3)
+    clean = detect_jumps(_track(t, xy), MetricsParams())
+    tel_t = np.arange(0.0, t[-1], 0.005)
+    onsets = [j.liftoff_time - 0.04 for j in clean]
+    on = np.zeros(len(tel_t), bool)
+    for j, t0 in zip(clean, onsets, strict=True):
+        on |= (tel_t >= t0) & (tel_t <= j.apex_time)
+    current = np.where(on[:, None], 1.6, 0.0) * [1.0, -1.0]
+    gamma_dot = np.where(on[:, None], 2.0, 0.0) * [1.0, -1.0]
+    late = tel_t >= clean[0].liftoff_time - 0.01
+    params = MetricsParams(k_t=0.1)
+    tel = Telemetry.from_streams(tel_t, np.zeros((len(tel_t), 2)), gamma_dot,
+                                 current_t=tel_t[late], current=current[late])
+    assert np.isnan(tel.current[~late]).all()
+    jumps = detect_jumps(_track(t, xy), params, tel)
+    assert math.isnan(jumps[0].motor_work)
+    assert jumps[0].start_time > clean[0].liftoff_time - 0.02  # not the stance start
+    for jump, t0 in zip(jumps[1:], onsets[1:], strict=True):
+        assert t0 - 0.0051 <= jump.start_time < t0
+        # 2 joints * k_t 0.1 * 1.6 A * 2 rad/s = 0.64 W from the onset to the apex
+        assert jump.motor_work == pytest.approx(0.64 * (jump.apex_time - t0), abs=0.64 * 0.006)
+
+
 def test_pulse_onset_from_joint_angles_starts_the_jump() -> None:
     t, xy, _ = staircase(2)
     first = detect_jumps(_track(t, xy), MetricsParams())[0]

@@ -111,6 +111,9 @@ class Telemetry:
             co = np.argsort(ct, kind='stable')
             c = np.asarray(current, dtype=float)[co]
             cur = np.stack([np.interp(t, ct[co], c[:, j]) for j in range(2)], axis=1)
+            # np.interp holds the end values; outside the current stream's span (a motor topic
+            # that started late or stopped early) the current is unknown, not constant.
+            cur[(t < ct[co[0]]) | (t > ct[co[-1]])] = np.nan
         tq = None if torque is None else np.asarray(torque, dtype=float)[order]
         return cls(t=t, gamma=np.asarray(gamma, dtype=float)[order],
                    gamma_dot=np.asarray(gamma_dot, dtype=float)[order], current=cur, torque=tq)
@@ -222,18 +225,32 @@ class _Work:
     signed: np.ndarray
     positive: np.ndarray
     step: float  # [s] typical telemetry step
+    unknown: np.ndarray  # cumulative count of samples whose power is unknown (NaN)
+
+    @classmethod
+    def from_power(cls, t: np.ndarray, power: np.ndarray) -> _Work:
+        """Integrate the (K, 2) joint power [W]; NaN samples count as unknown, not as zero."""
+        bad = ~np.isfinite(power).all(axis=1)
+        p = np.where(bad[:, None], 0.0, power)
+        return cls(t, _cumulative(t, p.sum(axis=1)),
+                   _cumulative(t, np.clip(p, 0.0, None).sum(axis=1)),
+                   float(np.median(np.diff(t))), np.cumsum(bad))
 
     def between(self, t0: float, t1: float) -> tuple[float, float]:
         """Return (signed, positive-only) work over [t0, t1]; NaN if not covered.
 
         Also NaN when telemetry is missing inside the window (a step over
-        ``MAX_TELEMETRY_GAP`` typical steps): lost samples would make the integral wrong.
+        ``MAX_TELEMETRY_GAP`` typical steps, or a sample without power): lost samples would
+        make the integral wrong.
         """
         if len(self.t) < 2 or t0 < self.t[0] or t1 > self.t[-1] or t1 <= t0:
             return math.nan, math.nan
         lo, hi = np.searchsorted(self.t, [t0, t1])
         steps = np.diff(self.t[max(lo - 1, 0):hi + 1])
         if len(steps) and steps.max() > MAX_TELEMETRY_GAP * self.step:
+            return math.nan, math.nan
+        a, b = max(lo - 1, 0), min(hi, len(self.t) - 1)
+        if self.unknown[b] - (self.unknown[a - 1] if a else 0) > 0:
             return math.nan, math.nan
         s = np.interp([t0, t1], self.t, self.signed)
         p = np.interp([t0, t1], self.t, self.positive)
@@ -291,9 +308,13 @@ def _onset(tel: Telemetry | None, params: MetricsParams, t0: float, t1: float) -
     sel = np.flatnonzero((tel.t >= t0) & (tel.t <= t1))
     if not len(sel):
         return math.nan
-    if tel.has_torque(params):
-        s = np.abs(tel.joint_torque(params)[sel]).sum(axis=1)
-        near = np.flatnonzero(s < ONSET_TORQUE_FRACTION * np.nanmax(s))
+    s = np.abs(tel.joint_torque(params)[sel]).sum(axis=1) if tel.has_torque(params) else None
+    known = None if s is None else np.isfinite(s)
+    if known is not None and known.any():
+        # Only where the torque is known: a window partly before the current stream began
+        # would otherwise have no low sample and put the onset at the window start.
+        sel, s = sel[known], s[known]
+        near = np.flatnonzero(s < ONSET_TORQUE_FRACTION * s.max())
     else:
         s = np.abs(tel.gamma[sel]).sum(axis=1)
         near = np.flatnonzero(s <= np.nanmin(s) + params.onset_tolerance)
@@ -382,10 +403,7 @@ def detect_jumps(track: HeadTrack, params: MetricsParams, telemetry: Telemetry |
     xy, t = track.xy, track.t
     work = None
     if telemetry is not None and len(telemetry) > 1 and telemetry.has_torque(params):
-        power = telemetry.joint_power(params)
-        work = _Work(telemetry.t, _cumulative(telemetry.t, power.sum(axis=1)),
-                     _cumulative(telemetry.t, np.clip(power, 0.0, None).sum(axis=1)),
-                     float(np.median(np.diff(telemetry.t))))
+        work = _Work.from_power(telemetry.t, telemetry.joint_power(params))
     runs = _motion_runs(track, params, margin)
     jumps: list[JumpRecord] = []
     attach = prev_attach_time
