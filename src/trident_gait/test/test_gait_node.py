@@ -153,6 +153,8 @@ def test_parameters_are_validated_and_change_the_gait(
     assert period == pytest.approx(1 / 0.5)
 
 
+# Timing-bound on purpose: the requirement is an exit within 1 s of the signal.
+@pytest.mark.timing
 @pytest.mark.parametrize('signum', [2, 15])  # SIGINT (Ctrl-C) and SIGTERM (ros2 launch, systemd)
 def test_a_signal_during_a_goal_ends_the_node_within_a_second_with_the_goal_ended(
         processes, client, executor, spin, fake_backend, signum):

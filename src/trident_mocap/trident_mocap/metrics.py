@@ -113,6 +113,9 @@ class Telemetry:
             co = np.argsort(ct, kind='stable')
             c = np.asarray(current, dtype=float)[co]
             cur = np.stack([np.interp(t, ct[co], c[:, j]) for j in range(2)], axis=1)
+            # np.interp holds the end values; outside the current stream's span (a motor topic
+            # that started late or stopped early) the current is unknown, not constant.
+            cur[(t < ct[co[0]]) | (t > ct[co[-1]])] = np.nan
         tq = None if torque is None else np.asarray(torque, dtype=float)[order]
         return cls(t=t, gamma=np.asarray(gamma, dtype=float)[order],
                    gamma_dot=np.asarray(gamma_dot, dtype=float)[order], current=cur, torque=tq)
@@ -224,18 +227,32 @@ class _Work:
     signed: np.ndarray
     positive: np.ndarray
     step: float  # [s] typical telemetry step
+    unknown: np.ndarray  # cumulative count of samples whose power is unknown (NaN)
+
+    @classmethod
+    def from_power(cls, t: np.ndarray, power: np.ndarray) -> _Work:
+        """Integrate the (K, 2) joint power [W]; NaN samples count as unknown, not as zero."""
+        bad = ~np.isfinite(power).all(axis=1)
+        p = np.where(bad[:, None], 0.0, power)
+        return cls(t, _cumulative(t, p.sum(axis=1)),
+                   _cumulative(t, np.clip(p, 0.0, None).sum(axis=1)),
+                   float(np.median(np.diff(t))), np.cumsum(bad))
 
     def between(self, t0: float, t1: float) -> tuple[float, float]:
         """Return (signed, positive-only) work over [t0, t1]; NaN if not covered.
 
         Also NaN when telemetry is missing inside the window (a step over
-        ``MAX_TELEMETRY_GAP`` typical steps): lost samples would make the integral wrong.
+        ``MAX_TELEMETRY_GAP`` typical steps, or a sample without power): lost samples would
+        make the integral wrong.
         """
         if len(self.t) < 2 or t0 < self.t[0] or t1 > self.t[-1] or t1 <= t0:
             return math.nan, math.nan
         lo, hi = np.searchsorted(self.t, [t0, t1])
         steps = np.diff(self.t[max(lo - 1, 0):hi + 1])
         if len(steps) and steps.max() > MAX_TELEMETRY_GAP * self.step:
+            return math.nan, math.nan
+        a, b = max(lo - 1, 0), min(hi, len(self.t) - 1)
+        if self.unknown[b] - (self.unknown[a - 1] if a else 0) > 0:
             return math.nan, math.nan
         s = np.interp([t0, t1], self.t, self.signed)
         p = np.interp([t0, t1], self.t, self.positive)
@@ -293,9 +310,13 @@ def _onset(tel: Telemetry | None, params: MetricsParams, t0: float, t1: float) -
     sel = np.flatnonzero((tel.t >= t0) & (tel.t <= t1))
     if not len(sel):
         return math.nan
-    if tel.has_torque(params):
-        s = np.abs(tel.joint_torque(params)[sel]).sum(axis=1)
-        near = np.flatnonzero(s < ONSET_TORQUE_FRACTION * np.nanmax(s))
+    s = np.abs(tel.joint_torque(params)[sel]).sum(axis=1) if tel.has_torque(params) else None
+    known = None if s is None else np.isfinite(s)
+    if known is not None and known.any():
+        # Only where the torque is known: a window partly before the current stream began
+        # would otherwise have no low sample and put the onset at the window start.
+        sel, s = sel[known], s[known]
+        near = np.flatnonzero(s < ONSET_TORQUE_FRACTION * s.max())
     else:
         s = np.abs(tel.gamma[sel]).sum(axis=1)
         near = np.flatnonzero(s <= np.nanmin(s) + params.onset_tolerance)
@@ -307,32 +328,38 @@ _QUAD_U = np.array([-3.0, -2.0, -1.0, 0.0])
 _QUAD_PINV = np.linalg.pinv(np.vander(_QUAD_U, 3))
 
 
-def _refine_apex(t: np.ndarray, xy: np.ndarray, i: int, params: MetricsParams
-                 ) -> tuple[float, float, float]:
+def _refine_apex(t: np.ndarray, xy: np.ndarray, measured: np.ndarray, i: int,
+                 params: MetricsParams) -> tuple[float, float, float]:
     """Return the apex (time, x, y) refined between frames.
 
-    The head re-attaches at the apex (and may slip down at once), so y comes from the rising
-    samples ``i - 3 .. i``: the vertex of a quadratic, if concave and within one frame of
-    sample ``i``. x: once re-attached the head holds laterally (slip is down the wall), so if
-    the samples after ``i`` hold in x, x is their median; otherwise the quadratic in x at the
-    vertex time.
+    The head re-attaches at the apex (and may slip down at once), so y comes from the last four
+    measured rising samples (``i - 3 .. i`` without gaps): the vertex of a quadratic, if
+    concave and within one frame of sample ``i``. x: once re-attached the head holds
+    laterally (slip is down the wall), so if
+    the first ``hold_frames`` measured samples after ``i`` hold in x, x is their median;
+    otherwise the quadratic in x at the vertex time. Interpolated samples are left out of the
+    hold: a gap spanning the re-attachment is filled by a line from the last flight sample to
+    the held position, which would break the hold (or pull it) by up to a frame's sideways
+    travel, 2 mm and more in a lateral jump.
     """
     t_apex, x_apex, y_apex = float(t[i]), float(xy[i, 0]), float(xy[i, 1])
     w = params.hold_frames
-    after = xy[i + 1:i + 1 + w, 0]
+    seen = i + 1 + np.flatnonzero(measured[i + 1:i + 1 + 3 * w])[:w]
+    after = xy[seen, 0]
     held_x = len(after) == w and bool(np.isfinite(after).all()) and bool(
         np.ptp(after) < params.hold_tolerance)
     if held_x:
         ordered = np.sort(after)
         x_apex = 0.5 * float(ordered[(w - 1) // 2] + ordered[w // 2])
-    if i < 3 or not np.isfinite(xy[i - 3:i + 1]).all():
+    lo = max(i - 5, 0)
+    rise = lo + np.flatnonzero(measured[lo:i + 1])[-4:]  # interpolated samples bend the fit
+    if i < 1 or len(rise) < 4 or not np.isfinite(xy[rise]).all():
         return t_apex, x_apex, y_apex
-    tt = t[i - 3:i + 1] - t[i]
-    seg = xy[i - 3:i + 1]
-    dt = float(tt[-1] - tt[-2])
+    dt = float(t[i] - t[i - 1])
+    seg = xy[rise]
     # Least-squares quadratics in u = time / dt; the frame grid makes u = -3, -2, -1, 0.
-    u = tt / dt
-    uniform = abs(u[0] + 3.0) < 0.05 and abs(u[1] + 2.0) < 0.05  # np.allclose is slow here
+    u = (t[rise] - t[i]) / dt
+    uniform = rise[0] == i - 3 and abs(u[0] + 3.0) < 0.05 and abs(u[1] + 2.0) < 0.05
     fit = _QUAD_PINV if uniform else np.linalg.pinv(np.vander(u, 3))
     cy = fit @ seg[:, 1]
     if cy[0] >= 0.0:
@@ -342,7 +369,6 @@ def _refine_apex(t: np.ndarray, xy: np.ndarray, i: int, params: MetricsParams
     if not held_x:
         x_apex = float(np.polyval(fit @ seg[:, 0], uv))
     return float(t[i] + uv * dt), x_apex, float(np.polyval(cy, uv))
-
 
 
 def _direction(dx: float, threshold: float) -> Direction:
@@ -379,10 +405,7 @@ def detect_jumps(track: HeadTrack, params: MetricsParams, telemetry: Telemetry |
     xy, t = track.xy, track.t
     work = None
     if telemetry is not None and len(telemetry) > 1 and telemetry.has_torque(params):
-        power = telemetry.joint_power(params)
-        work = _Work(telemetry.t, _cumulative(telemetry.t, power.sum(axis=1)),
-                     _cumulative(telemetry.t, np.clip(power, 0.0, None).sum(axis=1)),
-                     float(np.median(np.diff(telemetry.t))))
+        work = _Work.from_power(telemetry.t, telemetry.joint_power(params))
     runs = _motion_runs(track, params, margin)
     jumps: list[JumpRecord] = []
     attach = prev_attach_time
@@ -406,7 +429,7 @@ def detect_jumps(track: HeadTrack, params: MetricsParams, telemetry: Telemetry |
             break
         else:
             p1 = _median_xy(xy, settle_end - params.hold_frames, settle_end)
-        t_apex, x_apex, y_apex = _refine_apex(t, xy, apex, params)
+        t_apex, x_apex, y_apex = _refine_apex(t, xy, track.measured, apex, params)
         if after_frame is not None and track.frames[apex] <= after_frame:
             attach = t_apex
             continue
