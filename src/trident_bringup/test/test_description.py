@@ -157,7 +157,10 @@ def test_launch_file_declares_the_bringup_flags_and_starts_their_node_set(monkey
              for a in started]
     assert kinds == [('Node', 'record'), ('ExecuteProcess', 'teensy_emulator'),
                      ('Node', 'driver_node'), ('Node', 'mocap_node'), ('Node', 'gait_node')]
-    assert started[1].kwargs['cmd'][:4] == ['ros2', 'run', 'trident_driver', 'teensy_emulator']
+    # the installed executable itself: `ros2 run` would not pass SIGTERM on to it (orphaned)
+    cmd = started[1].kwargs['cmd']
+    assert cmd[0] == sys.executable and cmd[1].endswith(
+        'trident_emulator/lib/trident_emulator/teensy_emulator')
 
 
 @pytest.mark.skipif(importlib.util.find_spec('launch_ros') is None,
