@@ -127,10 +127,29 @@ def test_no_pulse_may_climb_past_the_goal_within_the_models_spread():
     assert all(s.regime is not Regime.VERTICAL for s in risky.segments)
 
 
-def test_when_every_pulse_could_overshoot_the_plan_is_to_stay():
-    """10 mm below the goal, 5 mm tolerance (ceiling 0.105 m): a lateral pulse's top is
-    0.09 + 0.012 + 2 * 0.002 = 0.106 m and a vertical one's far higher, so no pulse is safe."""
+def test_when_no_pulse_gets_closer_safely_the_plan_is_to_stay():
+    """10 mm below the goal, 5 mm tolerance (ceiling 0.105 m): a vertical pulse's top (0.09 +
+    0.07 + 2 * 0.01) is far above it, and lateral pulses would end further off (a left-right
+    pair rises 24 mm, 14 mm from the goal)."""
     cfg = PlannerConfig(tolerance=0.005, overshoot_sigmas=2.0)
     plan = plan_path((0.0, 0.09), (0.0, 0.10), _near_goal_steps(0.01), config=cfg)
     assert plan.segments == ()
     assert plan.error == pytest.approx(0.01)
+
+
+def test_a_head_level_with_the_goal_but_beside_it_still_goes_sideways():
+    """Head at the goal's height, 0.15 m to its left, a 15 mm spread on the lateral pulses.
+
+    As in the sim, a lateral run rises 12 mm on its first pulse and 2 mm on the next ones: four
+    pulses end 18 mm up, inside the tolerance. The first pulse's 2-sigma top (0.10 + 0.012 +
+    0.03) passes the 0.13 m ceiling, but the bound holds back vertical pulses only: beside the
+    goal there is no other way there.
+    """
+    lateral = 0.015
+    steps = Steps(left=Stride(Displacement(-0.038, 0.012), Displacement(-0.038, 0.002), lateral),
+                  right=Stride(Displacement(0.038, 0.012), Displacement(0.038, 0.002), lateral),
+                  vertical=_near_goal_steps(0.01).vertical)
+    cfg = PlannerConfig(tolerance=0.03, overshoot_sigmas=2.0)
+    plan = plan_path((-0.15, 0.10), (0.0, 0.10), steps, config=cfg)
+    assert plan.segments and plan.first.regime is Regime.LATERAL_RIGHT
+    assert plan.error <= cfg.tolerance

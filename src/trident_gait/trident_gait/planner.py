@@ -277,8 +277,9 @@ def _next_peak(segments: Sequence[Segment], steps: Steps, sigmas: float) -> floa
 
     The loop replans after every jump from the measured head, so only the pulse sent now has to
     be bounded: later ones are checked when their turn comes, from where the head really is.
-    A first pulse too risky for the goal's ceiling leaves the smaller pulses (lateral ones) to
-    make the last approach.
+    The bound is applied to vertical pulses, the large rises: one too risky for the goal's
+    ceiling leaves the smaller lateral pulses to make the last approach. Those are not held
+    back; a head level with the goal but beside it has no other way there.
     """
     seg = segments[0]
     stride = _stride_of(steps, seg.regime)
@@ -382,7 +383,8 @@ def plan_path(start: Point, goal: Point, steps: Steps, obstacles: Sequence[Rect]
                     len(segments), error)
             if best is not None and cost >= best[0]:
                 continue  # checking collisions is the expensive part: only for a better plan
-            if segments and _next_peak(segments, steps, config.overshoot_sigmas) > ceiling:
+            if segments and segments[0].regime is Regime.VERTICAL and \
+                    _next_peak(segments, steps, config.overshoot_sigmas) > ceiling:
                 overshoot += 1  # a climb cannot be undone: never risk ending above the goal
                 continue
             if not all(config.wall.contains(s.end) for s in segments) or \
