@@ -65,15 +65,27 @@ fi
 # shellcheck source=env/activate.sh
 . "$root/env/activate.sh" --no-workspace
 
+# Interfaces the wheels lack (env/ros_shims/README.md), built only where no prefix has them.
+base_paths=(src)
+for shim in tf2_msgs; do
+  found=
+  IFS=: read -ra _prefixes <<< "${AMENT_PREFIX_PATH:-}"
+  for _p in "${_prefixes[@]}"; do
+    case $_p in "$root"/install*) continue ;; esac  # our own build of the shim
+    if [ -d "$_p/share/$shim" ]; then found=1; fi
+  done
+  if [ -z "$found" ]; then base_paths+=("env/ros_shims/$shim"); fi
+done
+
 # Python sources are symlinked into install/, so only the package metadata needs a rebuild.
-want_build=$( (cd src && find . -type f ! -name '*.py' ! -name '*.pyc' ! -path '*/test/*' \
-    ! -path '*/__pycache__/*' | sort;
-  find . -type f \( -name '*.msg' -o -name '*.srv' -o -name '*.action' -o -name 'package.xml' \
+want_build=$( (echo "${base_paths[*]}"; cd src && find . -type f ! -name '*.py' ! -name '*.pyc' \
+    ! -path '*/test/*' ! -path '*/__pycache__/*' | sort;
+  cd .. && find src env/ros_shims -type f \( -name '*.msg' -o -name '*.srv' -o -name '*.action' -o -name 'package.xml' \
     -o -name 'setup.py' -o -name 'setup.cfg' -o -name 'CMakeLists.txt' \) | sort | xargs cat) \
   | sha256sum | cut -c1-16)
 if [ "$(cat "$stamp_dir/build" 2>/dev/null)" != "$want_build" ] || [ ! -f install/local_setup.bash ]; then
   echo "[setup] colcon build"
-  colcon --log-base log build --symlink-install --base-paths src \
+  colcon --log-base log build --symlink-install --base-paths "${base_paths[@]}" \
     --event-handlers console_cohesion- summary+ \
     --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$venv/bin/python" \
     > log/colcon-build.txt 2>&1 || { tail -60 log/colcon-build.txt >&2; exit 1; }

@@ -13,8 +13,9 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
-  <!-- the robot file (config/robot.yaml, wall.yaml) that trident_common.robot reads -->
-  <exec_depend>trident_description</exec_depend>
+  <!-- trident_common.robot reads trident_description's robot file (config/robot.yaml,
+       wall.yaml), but trident_description's nodes use trident_common, so declaring it here
+       would be a cycle: every package that uses trident_common declares trident_description. -->
 
   <test_depend>python3-pytest</test_depend>
 

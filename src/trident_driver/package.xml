@@ -10,6 +10,7 @@
   <depend>rclpy</depend>
   <depend>trident_msgs</depend>
   <depend>trident_common</depend>
+  <depend>trident_description</depend>
   <depend>trident_sim</depend>
   <depend>std_msgs</depend>
   <depend>sensor_msgs</depend>

@@ -14,6 +14,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/JumpMetrics.msg"
   "msg/Obstacle.msg"
   "msg/GaitState.msg"
+  "msg/SteerPlan.msg"
   "srv/SetGait.srv"
   "action/Steer.action"
   DEPENDENCIES std_msgs geometry_msgs

@@ -10,10 +10,12 @@
   <depend>rclpy</depend>
   <depend>trident_msgs</depend>
   <depend>trident_common</depend>
+  <depend>trident_description</depend>
   <depend>std_msgs</depend>
   <depend>sensor_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>diagnostic_msgs</depend>
+  <depend>tf2_msgs</depend>
   <depend>std_srvs</depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

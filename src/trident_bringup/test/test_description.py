@@ -31,8 +31,10 @@ def test_backend_argument_swaps_only_the_backend():
     sim = describe(BringupOptions(backend=Backend.SIM))
     robot = describe(BringupOptions(backend=Backend.ROBOT))
     emu = describe(BringupOptions(backend=Backend.EMULATOR))
-    assert executables(sim) == [('trident_sim', 'sim_node'), ('trident_mocap', 'mocap_node'),
-                                ('trident_gait', 'gait_node')]
+    assert executables(sim) == [('trident_sim', 'sim_node'),
+                                ('trident_description', 'state_publisher'),
+                                ('trident_description', 'visualizer'),
+                                ('trident_mocap', 'mocap_node'), ('trident_gait', 'gait_node')]
     assert executables(robot) == [('trident_driver', 'driver_node')] + executables(sim)[1:]
     assert executables(emu) == [('trident_driver', 'teensy_emulator')] + executables(robot)
     assert sim[1:] != robot[1:]  # use_sim_time follows the sim's /clock ...

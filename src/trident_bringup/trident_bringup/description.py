@@ -198,6 +198,12 @@ def describe(options: BringupOptions) -> list[NodeSpec]:
                               (driver_yaml, config), {
                                   **common, 'port': port,
                                   'telemetry_rate': options.telemetry_rate}))
+    # robot_description and the chain's TF (the launch-only view uses robot_state_publisher
+    # where installed; the bringup runs the same executables everywhere), and the markers
+    specs.append(NodeSpec('trident_description', 'state_publisher', 'state_publisher',
+                          parameters=common))
+    specs.append(NodeSpec('trident_description', 'visualizer', 'visualizer',
+                          parameters=common))
     specs.append(NodeSpec('trident_mocap', 'mocap_node', 'mocap_node',
                           (share_file('trident_mocap', 'config', 'mocap.yaml'), config), common))
     specs.append(NodeSpec('trident_gait', 'gait_node', 'gait_node',
@@ -211,6 +217,7 @@ def describe(options: BringupOptions) -> list[NodeSpec]:
 def published_topics(options: BringupOptions) -> tuple[str, ...]:
     """Return the topics the described nodes publish (the recorder waits to be on all)."""
     topics = (names.JOINT_STATES, names.MOTOR_STATE, names.PULSE_STATUS, names.DIAGNOSTICS,
-              names.HEAD_POSE, names.JUMP_METRICS, names.GAIT_PULSE, names.GAIT_STATE)
+              names.HEAD_POSE, names.JUMP_METRICS, names.GAIT_PULSE, names.GAIT_STATE,
+              names.TF, names.TF_STATIC, names.ROBOT_DESCRIPTION, names.VISUALIZATION)
     # On the robot the lab's Vicon bridge publishes the markers, not a described node.
     return topics + (() if options.backend is Backend.ROBOT else (names.MOCAP_MARKERS,))

@@ -16,6 +16,12 @@ JUMP_METRICS = '/trident/jump_metrics'
 GAIT_STATE = '/trident/gait_state'
 DIAGNOSTICS = '/diagnostics'
 CLOCK = '/clock'
+# Robot model and frames (robot_state_publisher's names) and what RViz / Foxglove draw
+ROBOT_DESCRIPTION = '/robot_description'
+TF = '/tf'
+TF_STATIC = '/tf_static'
+VISUALIZATION = '/trident/visualization'
+STEER_PLAN = '/trident/steer_plan'
 
 # Services
 SET_GAIT = '/trident/set_gait'
@@ -30,10 +36,11 @@ JOINT_NAMES = ('joint1', 'joint2')
 FRAME_WALL = 'wall'
 FRAME_WORLD = 'world'
 FRAME_BASE = 'head'
+FRAME_HEAD_TRUTH = 'head_truth'  # the simulator's ground truth of the head frame
 
 # Default head-marker labels published by the sim and expected by the mocap node
 HEAD_MARKERS = ('head1', 'head2', 'head3', 'head4')
 
 # What the recorder takes by default
 RECORD_PREFIXES = ('/trident/',)
-RECORD_TOPICS = (JOINT_STATES, DIAGNOSTICS)
+RECORD_TOPICS = (JOINT_STATES, DIAGNOSTICS, TF, TF_STATIC, ROBOT_DESCRIPTION)

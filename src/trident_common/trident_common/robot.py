@@ -68,6 +68,9 @@ SCHEMA: dict[str, tuple[str, str, _Check | None]] = {
     'link.com': ('-', _NUMBER, _fraction),
     'link.inertia_scale': ('-', _NUMBER, _positive),
     'joint.limit': ('rad', _NUMBER, _joint_limit),
+    'markers.along': ('m', _NUMBER, _positive),
+    'markers.across': ('m', _NUMBER, _positive),
+    'markers.height': ('m', _NUMBER, _non_negative),
     'drag.lateral': ('N', _NUMBER, _non_negative),
     'drag.vertical': ('N', _NUMBER, _non_negative),
     'drag.velocity_epsilon': ('m/s', _NUMBER, _positive),
@@ -103,6 +106,20 @@ class Link:
     def inertia(self) -> float:
         """Moment of inertia about the CoM, ``k_isf*m*L^2/12`` [kg*m^2]."""
         return self.inertia_scale * self.mass * self.length ** 2 / 12.0
+
+
+@dataclass(frozen=True)
+class MarkerLayout:
+    """The four Vicon head markers on link 1, offsets from the head point P1."""
+
+    along: float  # [m] head1 / head2 at +-along on link 1's axis
+    across: float  # [m] head3 / head4 at +-across, perpendicular in the wall plane
+    height: float  # [m] all four out of the wall
+
+    def offsets(self) -> tuple[tuple[float, float, float], ...]:
+        """Return head1..head4 in the head frame (x along link 1, z out of the wall) [m]."""
+        a, c, h = self.along, self.across, self.height
+        return ((a, 0.0, h), (-a, 0.0, h), (0.0, c, h), (0.0, -c, h))
 
 
 @dataclass(frozen=True)
@@ -144,6 +161,7 @@ class Robot:
 
     link: Link
     joint_limit: float  # [rad] +- range of each joint
+    markers: MarkerLayout
     drag: Drag
     slip: float  # [m] slip down the wall at re-attachment
     supply_voltage: float  # [V]
@@ -214,7 +232,7 @@ def _share_dir() -> pathlib.Path:
         return _source_dir()
     try:
         return pathlib.Path(get_package_share_directory(PACKAGE)) / 'config'
-    except (PackageNotFoundError, ValueError):
+    except (PackageNotFoundError, ValueError, OSError):  # OSError: AMENT_PREFIX_PATH unset
         return _source_dir()
 
 
@@ -372,6 +390,8 @@ def load_robot(overlays: Iterable[Overlay] = (), robot_file: Overlay | None = No
         link=Link(values['link.length'], values['link.mass'], values['link.com'],
                   values['link.inertia_scale']),
         joint_limit=values['joint.limit'],
+        markers=MarkerLayout(values['markers.along'], values['markers.across'],
+                             values['markers.height']),
         drag=Drag(values['drag.lateral'], values['drag.vertical'],
                   values['drag.velocity_epsilon']),
         slip=values['contact.slip'],

@@ -16,6 +16,14 @@ link:                       # three identical links: 1 head, 2 middle, 3 tail
   inertia_scale:            # k_isf in I = k_isf m L^2 / 12
     {value: 2.0, unit: '-', source: 'paper: k_isf = 2 for the reflected inertia of the gearbox'}
 
+markers:                    # Vicon head markers, rigid on link 1 around the head point P1
+  along:                    # head1 / head2 at +- this along link 1 (+ toward its distal end)
+    {value: 0.02, unit: m, source: 'marker layout as glued (docs/contract.md#markers)'}
+  across:                   # head3 / head4 at +- this across link 1, in the wall plane
+    {value: 0.02, unit: m, source: 'marker layout as glued (docs/contract.md#markers)'}
+  height:                   # all four this far out of the wall
+    {value: 0.015, unit: m, source: 'marker layout as glued (docs/contract.md#markers)'}
+
 joint:
   limit:                    # +-90 deg from straight, both joints
     {value: 1.5707963267948966, unit: rad, source: 'paper: hardware range +-90 deg per joint'}

@@ -10,6 +10,7 @@ mocap_node:
     metrics_rate: 10.0           # [Hz] jump detection timer
     expected_rate: 100.0         # [Hz] Vicon frame rate
     units: m                     # m or mm
+    frame_prefix: ''             # this robot's frame ids prefix, e.g. 'r1/' (wall -> r1/head)
     head_markers: [head1, head2, head3, head4]
     heading_markers: [head1, head2]  # front, back
     head_offset: [0.0, 0.0, 0.0] # [m] along, across, out of wall

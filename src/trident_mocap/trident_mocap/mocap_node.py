@@ -1,4 +1,8 @@
-"""Live mocap ingestion: head pose in the wall frame, per-jump metrics and diagnostics."""
+"""Live mocap ingestion: head pose in the wall frame, per-jump metrics and diagnostics.
+
+Also TF: ``world -> wall`` on ``/tf_static`` (the wall this node maps the mocap data with) and
+``wall -> <frame_prefix>head`` on ``/tf`` with the stamp of each head pose.
+"""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -19,10 +23,14 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
 
 from trident_common import names, qos
 from trident_common.convert import stamp_from_seconds
 from trident_common.frames import WALL_ORIGIN, WALL_TILT
+from trident_common.robot import Wall
+from trident_description.frames import head_in_wall, wall_in_world
+from trident_description.tf_convert import check_frame_prefix, fill, tf_message
 from trident_mocap.live import LiveAnalyzer
 from trident_mocap.markers import (
     LayoutLearner,
@@ -77,6 +85,8 @@ PARAMETERS: dict[str, tuple[Any, str, dict[str, Any]]] = {
     'units': ('m', 'length unit of the input positions: m or mm', {}),
     'wall_tilt': (WALL_TILT, '[rad] wall tilt from vertical', _range(0.0, 1.5)),
     'wall_origin': (list(WALL_ORIGIN), '[m] wall origin in the mocap world frame (x, y, z)', {}),
+    'frame_prefix': ('', "prefix of this robot's frame ids, e.g. 'r1/' (wall -> r1/head)",
+                     {'read_only': True}),
     'head_markers': (list(_MARKER_DEFAULTS.head_markers), 'labels whose centroid is the head',
                      {}),
     'heading_markers': (list(_MARKER_DEFAULTS.heading_markers), 'labels (front, back) whose '
@@ -147,6 +157,7 @@ class MocapNode(Node):
         for name, (default, text, extra) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=text, **extra))
         self._values = {name: self.get_parameter(name).value for name in PARAMETERS}
+        self.frame_prefix = check_frame_prefix(self._values['frame_prefix'])
         self.marker_config, self.metrics_params = _configs(self._values)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.input_type = self._values['input_type']
@@ -172,6 +183,9 @@ class MocapNode(Node):
         self.metrics_pub = self.create_publisher(JumpMetrics, names.JUMP_METRICS, qos.EVENTS)
         self.diag_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                               qos.DIAGNOSTICS)
+        self.tf_pub = self.create_publisher(TFMessage, names.TF, qos.TF)
+        self.tf_static_pub = self.create_publisher(TFMessage, names.TF_STATIC, qos.TF_STATIC)
+        self._publish_wall()
         self.create_timer(1.0 / self._values['process_rate'], self._process)
         self.create_timer(1.0 / self._values['metrics_rate'], self._detect)
         self.create_timer(1.0, self._report)
@@ -191,7 +205,14 @@ class MocapNode(Node):
         self.analyzer.params = metrics
         self.analyzer.max_gap = marker.max_gap
         self.monitor.expected_rate = values['expected_rate']
+        if {p.name for p in params} & {'wall_tilt', 'wall_origin'}:
+            self._publish_wall()
         return SetParametersResult(successful=True)
+
+    def _publish_wall(self) -> None:
+        wall = Wall(self.marker_config.alpha, tuple(self.marker_config.origin))
+        self.tf_static_pub.publish(tf_message([wall_in_world(wall)],
+                                              self.get_clock().now().to_msg()))
 
     # Callbacks store ------------------------------------------------------------------------
     def _received(self) -> float:
@@ -283,6 +304,7 @@ class MocapNode(Node):
 
     def _publish_poses(self, stamps: np.ndarray, xy: np.ndarray, heading: np.ndarray) -> None:
         order = np.argsort(stamps, kind='stable')
+        tf = TFMessage()
         for i in order:
             if not (np.isfinite(xy[i]).all() and math.isfinite(heading[i])):
                 continue  # occluded: no pose rather than an invented one
@@ -294,6 +316,11 @@ class MocapNode(Node):
             msg.pose.orientation.z = math.sin(0.5 * float(heading[i]))
             msg.pose.orientation.w = math.cos(0.5 * float(heading[i]))
             self.pose_pub.publish(msg)
+            frame = head_in_wall(float(xy[i, 0]), float(xy[i, 1]), float(heading[i]),
+                                 prefix=self.frame_prefix)
+            tf.transforms.append(fill(TransformStamped(), frame, msg.header.stamp))
+        if tf.transforms:
+            self.tf_pub.publish(tf)
 
     def _report(self) -> None:
         now = self.get_clock().now()

@@ -18,3 +18,4 @@ trident_sim:
     marker_drop_rate: 0.0          # [-] probability of a lost frame
     marker_occlusion_rate: 0.0     # [-] probability per marker and frame
     random_seed: 0                 # marker noise / drop / occlusion seed
+    frame_prefix: ''               # this robot's frame ids prefix, e.g. 'r1/' (r1/head_truth)

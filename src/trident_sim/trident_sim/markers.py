@@ -1,8 +1,9 @@
 """Simulated Vicon head markers (pure core): layout, noise, latency, drops and occlusion.
 
-Layout (docs/contract.md#markers): four markers rigid on link 1 around the head point P1, at
-+-0.02 m along link 1 (head1, head2) and +-0.02 m across it (head3, head4), all 0.015 m out of the
-wall, so their centroid is P1 + 0.015 m wall-z. Positions are published in the world frame.
+Layout (docs/contract.md#markers, ``markers`` in the robot file): four markers rigid on link 1
+around the head point P1, at +-0.02 m along link 1 (head1, head2) and +-0.02 m across it (head3,
+head4), all 0.015 m out of the wall, so their centroid is P1 + 0.015 m wall-z. Positions are
+published in the world frame.
 """
 from __future__ import annotations
 
@@ -13,10 +14,12 @@ import math
 import numpy as np
 
 from trident_common.frames import WALL_ORIGIN, WALL_TILT, wall_rotation
+from trident_common.robot import default_robot
 
-ALONG = 0.02  # [m] marker offset along link 1 (docs/contract.md#markers)
-ACROSS = 0.02  # [m] marker offset across link 1 in the wall plane (docs/contract.md#markers)
-HEIGHT = 0.015  # [m] marker height out of the wall (docs/contract.md#markers)
+_LAYOUT = default_robot().markers
+ALONG = _LAYOUT.along  # [m] marker offset along link 1 (robot file markers.along)
+ACROSS = _LAYOUT.across  # [m] marker offset across link 1 in the wall plane (markers.across)
+HEIGHT = _LAYOUT.height  # [m] marker height out of the wall (markers.height)
 MARKER_RATE = 100.0  # [Hz] Vicon frame rate (docs/contract.md#markers)
 
 

@@ -4,6 +4,8 @@ A timer advances :class:`~trident_sim.backend.SimBackend` by whole 1 kHz control
 real time scaled by ``real_time_factor``, or as fast as possible (``real_time_factor`` 0). When
 not in real time (or with ``publish_clock``) the node publishes ``/clock`` and stamps every
 message with the simulated time, so the rest of the system can run with ``use_sim_time``.
+The ground truth of the head goes on ``/tf`` as ``wall -> <frame_prefix>head_truth`` at the
+marker rate, beside what mocap measures (``head``).
 """
 from __future__ import annotations
 
@@ -21,12 +23,15 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
+from tf2_msgs.msg import TFMessage
 
 from trident_common import names, qos
 from trident_common.convert import pulse_from_msg, stamp_from_ns, stamp_from_seconds
 from trident_common.frames import WALL_ORIGIN, WALL_TILT
 from trident_common.robot import default_robot
 from trident_common.shutdown import init_keeping_context
+from trident_description.frames import head_in_wall
+from trident_description.tf_convert import check_frame_prefix, tf_message
 from trident_msgs.msg import GaitPulse, MarkerSet, MotorState, PulseStatus
 from trident_sim.backend import SimBackend, StatusEvent, start_state
 from trident_sim.marker_msg import MarkerSetBuilder
@@ -80,6 +85,8 @@ class SimNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                qos.DIAGNOSTICS)
         self._clock_pub = self.create_publisher(Clock, names.CLOCK, qos.CLOCK)
+        self._tf_pub = self.create_publisher(TFMessage, names.TF, qos.TF)
+        self._frame_prefix = check_frame_prefix(g('frame_prefix').value)
         self.create_subscription(GaitPulse, names.GAIT_PULSE, self._on_pulse, qos.COMMAND)
         self.create_service(SetBool, names.ENABLE, self._on_enable)
         self.create_service(Trigger, names.ESTOP, self._on_estop)
@@ -138,6 +145,9 @@ class SimNode(Node):
                 'probability a marker is occluded in a frame [-]', 0.0, 1.0)),
             ('random_seed', 0, ParameterDescriptor(description='seed of the marker noise',
                                                    read_only=True)),
+            ('frame_prefix', '', ParameterDescriptor(
+                description="prefix of this robot's frame ids, e.g. 'r1/' (r1/head_truth)",
+                read_only=True)),
         ])
 
     def _robot_params(self, changes: dict[str, object]) -> RobotParams:
@@ -226,7 +236,9 @@ class SimNode(Node):
             ticks = backend.ticks
             if ticks % self._ticks_per_marker == 0:
                 s = backend.plant
-                self._markers.capture(backend.t, s.head_point(), s.theta1())
+                head, theta1 = s.head_point(), s.theta1()
+                self._markers.capture(backend.t, head, theta1)
+                self._publish_truth(head, theta1)
             if self._markers.pending:
                 for frame in self._markers.due(backend.t):
                     self._publish_markers(frame)
@@ -278,6 +290,11 @@ class SimNode(Node):
 
     def _publish_markers(self, frame: MarkerFrame) -> None:
         self._marker_pub.publish(self._marker_msg.build(frame, self._stamp_at(frame.t)))
+
+    def _publish_truth(self, head: tuple[float, float], theta1: float) -> None:
+        frame = head_in_wall(head[0], head[1], theta1, names.FRAME_HEAD_TRUTH,
+                             self._frame_prefix)
+        self._tf_pub.publish(tf_message([frame], self._now()))
 
     def _publish_status(self, events: list[StatusEvent]) -> None:
         for event in events:

@@ -1,0 +1,1 @@
+"""Trident Climber's URDF, TF and visualization, from the one robot file."""
