@@ -22,6 +22,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 BACKEND_TOPICS = {names.JOINT_STATES, names.MOTOR_STATE, names.PULSE_STATUS, names.DIAGNOSTICS}
 GAIT_TOPICS = {names.GAIT_PULSE, names.GAIT_STATE}
 MOCAP_TOPICS = {names.MOCAP_MARKERS, names.HEAD_POSE, names.JUMP_METRICS}
+DESCRIPTION_TOPICS = {names.TF, names.TF_STATIC, names.ROBOT_DESCRIPTION}
 METRIC_FIELDS = ('apex_rise', 'net_rise', 'lateral_displacement', 'slip')
 FRAME = 0.01  # [s], one Vicon frame at 100 Hz
 
@@ -98,13 +99,37 @@ def steer_and_check_the_bag(processes, tmp_path, proc, goal=(0.0, 0.14)) -> dict
     stop_bringup(processes, proc, signal.SIGTERM)
 
     got = bag_messages(tmp_path / 'bag')
-    expected = BACKEND_TOPICS | GAIT_TOPICS | MOCAP_TOPICS
+    expected = BACKEND_TOPICS | GAIT_TOPICS | MOCAP_TOPICS | DESCRIPTION_TOPICS
     assert expected <= set(got)
     assert all(got[t] for t in expected), {t: len(got[t]) for t in expected}
     assert_disabled_while_backend_ran(got[names.MOTOR_STATE])
     head = got[names.HEAD_POSE][-1].pose.position
     assert math.hypot(head.x - goal[0], head.y - goal[1]) < 0.06
+    assert_bag_shows_the_robot(got)
     return got
+
+
+def assert_bag_shows_the_robot(got: dict[str, list]) -> None:
+    """The bag has what Foxglove needs to draw the robot climbing: URDF, the whole TF tree."""
+    (description,) = got[names.ROBOT_DESCRIPTION]
+    assert '<robot name="trident">' in description.data
+    static = {(t.header.frame_id, t.child_frame_id) for m in got[names.TF_STATIC]
+              for t in m.transforms}
+    assert {('world', 'wall'), ('head', 'link1'), ('head', 'head1'), ('link3', 'tail')} <= static
+    moving = {}
+    for m in got[names.TF]:
+        for t in m.transforms:
+            moving.setdefault((t.header.frame_id, t.child_frame_id), []).append(t)
+    assert {('wall', 'head'), ('wall', 'head_truth'), ('link1', 'link2'),
+            ('link2', 'link3')} <= set(moving)
+    heads = moving[('wall', 'head')]
+    stamps = {(t.header.stamp.sec, t.header.stamp.nanosec) for t in heads}
+    # a transform for every measured pose, with its stamp (the recorder joins topics one by one)
+    late = [p for p in got[names.HEAD_POSE][20:]
+            if (p.header.stamp.sec, p.header.stamp.nanosec) not in stamps]
+    assert late == []
+    rise = heads[-1].transform.translation.y - heads[0].transform.translation.y
+    assert rise > 0.05  # the recorded head frame climbs
 
 
 def test_sim_bringup_steers_to_the_goal_records_every_topic_and_replays_to_same_metrics(

@@ -1,17 +1,18 @@
 """``state_publisher``: robot_state_publisher's job where it is not installed.
 
 Publishes the URDF on ``robot_description`` (std_msgs/String, reliable, transient local), the
-fixed joints once on ``/tf_static`` and the movable joints on ``/tf`` for every ``/joint_states``
-message, with its stamp, all frame ids prefixed by ``frame_prefix``. Parameters:
-``robot_description`` (a URDF; empty = generated from the robot file and ``robot_overlays``),
-``robot_overlays`` (robot-file overlays), ``frame_prefix`` (e.g. ``r1/``).
+fixed joints once on ``/tf_static`` and the movable joints on ``/tf`` from ``/joint_states``, with
+its stamp, at most ``publish_frequency`` per second of stamps (as robot_state_publisher), all
+frame ids prefixed by ``frame_prefix``. Parameters: ``robot_description`` (a URDF; empty =
+generated from the robot file and ``robot_overlays``), ``robot_overlays`` (robot-file
+overlays), ``frame_prefix`` (e.g. ``r1/``), ``publish_frequency`` [Hz].
 """
 from __future__ import annotations
 
 import math
 
 from geometry_msgs.msg import TransformStamped
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -43,7 +44,13 @@ class StatePublisher(Node):
             read_only=True))
         self.declare_parameter('frame_prefix', '', ParameterDescriptor(
             description="prefix of every frame id of this robot, e.g. 'r1/'", read_only=True))
+        self.declare_parameter('publish_frequency', 50.0, ParameterDescriptor(
+            description='[Hz] most /tf messages per second of joint_states stamps (the '
+            'backends publish 200 Hz; 1000 = every message)', read_only=True,
+            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=1000.0)]))
         g = self.get_parameter
+        self._min_period = round(1e9 / g('publish_frequency').value)  # [ns]
+        self._last_stamp: int | None = None
         overlays = [p for p in g('robot_overlays').value if p]
         self.description = load_description(g('robot_description').value, overlays)
         try:
@@ -75,6 +82,9 @@ class StatePublisher(Node):
             self.get_logger().warning(text)
 
     def _on_joints(self, msg: JointState) -> None:
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if self._last_stamp is not None and 0 <= stamp - self._last_stamp < self._min_period:
+            return  # a stamp going back (a replay, a reset sim) starts over
         if len(msg.name) != len(msg.position):
             self._warn('size', f'{names.JOINT_STATES}: {len(msg.name)} names but '
                        f'{len(msg.position)} positions; message ignored')
@@ -97,6 +107,7 @@ class StatePublisher(Node):
         for out, frame in zip(transforms, frames, strict=True):
             fill(out, frame, msg.header.stamp)
         self._tf_pub.publish(self._tf)
+        self._last_stamp = stamp
 
 
 def main(args: list[str] | None = None) -> None:

@@ -34,7 +34,8 @@ def test_tf_from_mocap_sim_truth_and_chain_agree(processes, make_node, executor,
     sim = processes.start('trident_sim', 'sim_node', '--ros-args', '-p', 'publish_clock:=true',
                           '-p', 'real_time_factor:=0.5')
     processes.start('trident_mocap', 'mocap_node', '--ros-args', '-p', 'use_sim_time:=true')
-    processes.start('trident_description', 'state_publisher')
+    processes.start('trident_description', 'state_publisher', '--ros-args', '-p',
+                    'publish_frequency:=1000.0')
     node = make_node('tf_frames_test')
     executor.add_node(node)
     poses: list[PoseStamped] = []
