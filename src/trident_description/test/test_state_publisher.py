@@ -58,6 +58,17 @@ def test_description_and_tf_agree_with_an_independent_parser(processes, make_nod
                                        want[:3, 3], atol=1e-12)
             angle = 2.0 * np.arctan2(t.rotation.z, t.rotation.w)
             np.testing.assert_allclose(np.arctan2(want[1, 0], want[0, 0]), angle, atol=1e-12)
+    # at most publish_frequency (50 Hz) per second of stamps: 20 messages 5 ms apart -> 5
+    before = len(moving)
+    for k in range(21):
+        msg = JointState(name=['joint1', 'joint2'], position=[0.0, 0.0])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = (200, 5_000_000 * k) if k < 20 \
+            else (201, 0)
+        pub.publish(msg)
+    assert spin(executor, lambda: any(m.transforms[0].header.stamp.sec == 201
+                                      for m in moving[before:]), 10.0)
+    kept = [m.transforms[0].header.stamp.nanosec for m in moving[before:-1]]
+    assert kept == [0, 20_000_000, 40_000_000, 60_000_000, 80_000_000]
     bad = JointState(name=['joint1', 'joint2'], position=[0.1])
     pub.publish(bad)
     assert spin(executor, lambda: 'message ignored' in processes.output(proc), 10.0)
