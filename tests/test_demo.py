@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 from trident_common import names
+from trident_common.names import absolute as topic  # bags and the graph: absolute names
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -34,7 +35,7 @@ def test_demo_reaches_the_goal_and_writes_bag_plots_and_summary(ros_domain, tmp_
     meta = yaml.safe_load((out / 'bag/metadata.yaml').read_text())['rosbag2_bagfile_information']
     counts = {t['topic_metadata']['name']: t['message_count']
               for t in meta['topics_with_message_count']}
-    assert counts[names.JUMP_METRICS] >= 1 and counts[names.HEAD_POSE] > 100
+    assert counts[topic(names.JUMP_METRICS)] >= 1 and counts[topic(names.HEAD_POSE)] > 100
     with (out / 'analysis/jumps.csv').open() as f:
-        assert len(list(csv.DictReader(f))) == counts[names.JUMP_METRICS]
-    assert f'| {names.JUMP_METRICS} | {counts[names.JUMP_METRICS]} |' in summary
+        assert len(list(csv.DictReader(f))) == counts[topic(names.JUMP_METRICS)]
+    assert f'| {topic(names.JUMP_METRICS)} | {counts[topic(names.JUMP_METRICS)]} |' in summary

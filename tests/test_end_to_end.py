@@ -17,12 +17,14 @@ import yaml
 
 from trident_bringup.motors import set_motors
 from trident_common import names
+from trident_common.names import absolute as topic  # bags and the graph: absolute names
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-BACKEND_TOPICS = {names.JOINT_STATES, names.MOTOR_STATE, names.PULSE_STATUS, names.DIAGNOSTICS}
-GAIT_TOPICS = {names.GAIT_PULSE, names.GAIT_STATE}
-MOCAP_TOPICS = {names.MOCAP_MARKERS, names.HEAD_POSE, names.JUMP_METRICS}
-DESCRIPTION_TOPICS = {names.TF, names.TF_STATIC, names.ROBOT_DESCRIPTION}
+BACKEND_TOPICS = {topic(n) for n in (names.JOINT_STATES, names.MOTOR_STATE, names.PULSE_STATUS,
+                                     names.DIAGNOSTICS)}
+GAIT_TOPICS = {topic(n) for n in (names.GAIT_PULSE, names.GAIT_STATE)}
+MOCAP_TOPICS = {topic(n) for n in (names.MOCAP_MARKERS, names.HEAD_POSE, names.JUMP_METRICS)}
+DESCRIPTION_TOPICS = {topic(n) for n in (names.TF, names.TF_STATIC, names.ROBOT_DESCRIPTION)}
 METRIC_FIELDS = ('apex_rise', 'net_rise', 'lateral_displacement', 'slip')
 FRAME = 0.01  # [s], one Vicon frame at 100 Hz
 
@@ -102,8 +104,8 @@ def steer_and_check_the_bag(processes, tmp_path, proc, goal=(0.0, 0.14)) -> dict
     expected = BACKEND_TOPICS | GAIT_TOPICS | MOCAP_TOPICS | DESCRIPTION_TOPICS
     assert expected <= set(got)
     assert all(got[t] for t in expected), {t: len(got[t]) for t in expected}
-    assert_disabled_while_backend_ran(got[names.MOTOR_STATE])
-    head = got[names.HEAD_POSE][-1].pose.position
+    assert_disabled_while_backend_ran(got[topic(names.MOTOR_STATE)])
+    head = got[topic(names.HEAD_POSE)][-1].pose.position
     assert math.hypot(head.x - goal[0], head.y - goal[1]) < 0.06
     assert_bag_shows_the_robot(got)
     return got
@@ -111,13 +113,13 @@ def steer_and_check_the_bag(processes, tmp_path, proc, goal=(0.0, 0.14)) -> dict
 
 def assert_bag_shows_the_robot(got: dict[str, list]) -> None:
     """The bag has what Foxglove needs to draw the robot climbing: URDF, the whole TF tree."""
-    (description,) = got[names.ROBOT_DESCRIPTION]
+    (description,) = got[topic(names.ROBOT_DESCRIPTION)]
     assert '<robot name="trident">' in description.data
-    static = {(t.header.frame_id, t.child_frame_id) for m in got[names.TF_STATIC]
+    static = {(t.header.frame_id, t.child_frame_id) for m in got[topic(names.TF_STATIC)]
               for t in m.transforms}
     assert {('world', 'wall'), ('head', 'link1'), ('head', 'head1'), ('link3', 'tail')} <= static
     moving = {}
-    for m in got[names.TF]:
+    for m in got[topic(names.TF)]:
         for t in m.transforms:
             moving.setdefault((t.header.frame_id, t.child_frame_id), []).append(t)
     assert {('wall', 'head'), ('wall', 'head_truth'), ('link1', 'link2'),
@@ -125,7 +127,7 @@ def assert_bag_shows_the_robot(got: dict[str, list]) -> None:
     heads = moving[('wall', 'head')]
     stamps = {(t.header.stamp.sec, t.header.stamp.nanosec) for t in heads}
     # a transform for every measured pose, with its stamp (the recorder joins topics one by one)
-    late = [p for p in got[names.HEAD_POSE][20:]
+    late = [p for p in got[topic(names.HEAD_POSE)][20:]
             if (p.header.stamp.sec, p.header.stamp.nanosec) not in stamps]
     assert late == []
     rise = heads[-1].transform.translation.y - heads[0].transform.translation.y
@@ -137,7 +139,7 @@ def test_sim_bringup_steers_to_the_goal_records_every_topic_and_replays_to_same_
     proc = start_bringup(processes, tmp_path, '--backend', 'sim', '--real-time-factor', '2')
     got = steer_and_check_the_bag(processes, tmp_path, proc)
     bag = tmp_path / 'bag'
-    live = got[names.JUMP_METRICS]
+    live = got[topic(names.JUMP_METRICS)]
     assert len(live) >= 1
 
     # record -> replay -> record again -> analyse == the metrics the live mocap node published
@@ -150,7 +152,7 @@ def test_sim_bringup_steers_to_the_goal_records_every_topic_and_replays_to_same_
     assert play.returncode == 0, play.stderr
     assert processes.stop(rec, timeout=30) == 0
     replayed = bag_messages(again)
-    assert len(replayed[names.MOCAP_MARKERS]) == len(got[names.MOCAP_MARKERS])
+    assert len(replayed[topic(names.MOCAP_MARKERS)]) == len(got[topic(names.MOCAP_MARKERS)])
     original, replay = (analyse(b, tmp_path / f'analysis-{b.name}') for b in (bag, again))
     assert replay == original  # the replayed stream carries every frame, stamp and sample
     assert len(replay) == len(live)
@@ -186,11 +188,11 @@ def test_emulator_bringup_steers_to_the_goal_over_a_pty_through_the_driver(
     got = steer_and_check_the_bag(processes, tmp_path, proc)
 
     # the pulses went over the pty: the driver reported each one done, from firmware telemetry
-    done = {m.id for m in got[names.PULSE_STATUS] if m.state == 4}  # PulseStatus.DONE
-    sent = {m.id for m in got[names.GAIT_PULSE]}
+    done = {m.id for m in got[topic(names.PULSE_STATUS)] if m.state == 4}  # PulseStatus.DONE
+    sent = {m.id for m in got[topic(names.GAIT_PULSE)]}
     assert len(sent) >= 2 and done == sent, (tmp_path / 'logs' / 'gait_node.log').read_text()
-    gamma1 = [m.position[0] for m in got[names.JOINT_STATES]]
+    gamma1 = [m.position[0] for m in got[topic(names.JOINT_STATES)]]
     assert max(abs(g) for g in gamma1) > 0.5  # the joints really moved
-    assert [m.name for m in got[names.JOINT_STATES][:1]] == [list(names.JOINT_NAMES)]
-    assert len(got[names.JUMP_METRICS]) >= 2  # the mocap node saw the emulated jumps
+    assert [m.name for m in got[topic(names.JOINT_STATES)][:1]] == [list(names.JOINT_NAMES)]
+    assert len(got[topic(names.JUMP_METRICS)]) >= 2  # the mocap node saw the emulated jumps
     assert not link.is_symlink()  # the emulator removed its pty link on the way out

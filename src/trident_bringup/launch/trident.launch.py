@@ -19,6 +19,7 @@ def spec_action(spec: NodeSpec) -> Node | ExecuteProcess:
         return ExecuteProcess(cmd=['ros2', 'run', spec.package, spec.executable,
                                    *spec.arguments], output='screen', name=spec.executable)
     return Node(package=spec.package, executable=spec.executable, name=spec.name,
+                namespace=spec.namespace,
                 parameters=[*spec.param_files, dict(spec.parameters)],
                 arguments=list(spec.arguments), output='screen')
 

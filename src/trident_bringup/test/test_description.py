@@ -9,16 +9,17 @@ import pytest
 
 from trident_bringup.bringup_cli import build_parser, options_from_args
 from trident_bringup.description import (
-    EMULATOR_PORT,
     LAUNCH_ARGUMENTS,
     Backend,
     BringupOptions,
     DescriptionError,
     describe,
+    emulator_port,
     published_topics,
 )
 from trident_bringup.launcher import command_line
 from trident_common import names
+from trident_common.names import absolute as topic  # bags and the graph: absolute names
 
 LAUNCH_FILE = pathlib.Path(__file__).resolve().parents[1] / 'launch' / 'trident.launch.py'
 
@@ -45,19 +46,19 @@ def test_backend_argument_swaps_only_the_backend():
 
 def test_emulator_backend_links_the_pty_where_the_driver_opens_it():
     emu, driver = describe(BringupOptions(backend=Backend.EMULATOR))[:2]
-    assert emu.arguments == ('--link', EMULATOR_PORT, '--mocap')
-    assert emu.ready_file == EMULATOR_PORT
+    assert emu.arguments == ('--link', emulator_port(), '--mocap')
+    assert emu.ready_file == emulator_port()
     assert not emu.is_ros_node and emu.ros_arguments() == []
-    assert driver.parameters['port'] == EMULATOR_PORT
+    assert driver.parameters['port'] == emulator_port()
     robot = describe(BringupOptions(backend=Backend.ROBOT, port='/dev/ttyACM3'))[0]
     assert robot.parameters['port'] == '/dev/ttyACM3'
 
 
 def test_the_recorder_waits_for_markers_from_the_sim_and_the_emulator_not_the_robot():
     marker_sources = [b for b in Backend
-                      if names.MOCAP_MARKERS in published_topics(BringupOptions(backend=b))]
+                      if topic(names.MOCAP_MARKERS) in published_topics(BringupOptions(backend=b))]
     assert marker_sources == [Backend.SIM, Backend.EMULATOR]
-    assert names.HEAD_POSE in published_topics(BringupOptions(backend=Backend.ROBOT))
+    assert topic(names.HEAD_POSE) in published_topics(BringupOptions(backend=Backend.ROBOT))
 
 
 def test_record_adds_the_recorder_with_its_bag_folder():
@@ -126,3 +127,20 @@ def test_launch_file_builds_the_described_nodes():
     assert len(actions) == len(expected)
     names = [getattr(a, 'node_executable', None) or a.name for a in actions]
     assert names == [s.executable for s in expected]
+
+
+def test_namespace_puts_every_node_under_it_with_prefixed_frames_and_own_pty():
+    specs = describe(BringupOptions(backend=Backend.EMULATOR, namespace='r1'))
+    assert {s.namespace for s in specs} == {'/r1'}
+    ros = [s for s in specs if s.is_ros_node]
+    assert all(s.ros_arguments()[3:5] == ['-r', '__ns:=/r1'] for s in ros)
+    framed = {s.executable: s.parameters.get('frame_prefix') for s in ros}
+    assert framed['state_publisher'] == framed['mocap_node'] == 'r1/'
+    assert specs[0].arguments[1] == emulator_port('/r1') != emulator_port()
+    assert topic(names.HEAD_POSE, '/r1') in published_topics(
+        BringupOptions(namespace='r1'))
+
+
+def test_bad_namespace_is_refused_naming_the_rule():
+    with pytest.raises(DescriptionError, match='starts with a digit'):
+        BringupOptions.from_strings({'namespace': '2robots'})

@@ -18,6 +18,7 @@ import yaml
 
 from trident_bringup.recording import TopicFilter
 from trident_common import names, qos
+from trident_common.names import absolute as topic  # bags and the graph: absolute names
 from trident_msgs.msg import GaitPulse
 
 ROOT = pathlib.Path(__file__).resolve().parents[3]
@@ -118,23 +119,25 @@ def test_recorder_writes_every_message_as_published(make_node, executor, spin, p
     assert processes.stop(rec) == 0, processes.output(rec)
 
     got = read_bag(bag)
-    assert set(got) == {names.JOINT_STATES, names.GAIT_PULSE, names.DIAGNOSTICS}
-    js = got[names.JOINT_STATES]
+    assert set(got) == {topic(n) for n in (names.JOINT_STATES, names.GAIT_PULSE,
+                                                     names.DIAGNOSTICS)}
+    js = got[topic(names.JOINT_STATES)]
     assert [(m.header.stamp.sec, list(m.position), list(m.velocity)) for m in js] == [
         (i, [0.001 * i, -0.002 * i], [0.1, float(i)]) for i in range(300)]
-    assert [m.name for m in got[names.JOINT_STATES]] == [list(names.JOINT_NAMES)] * 300
-    assert [(m.id, m.omega_c) for m in got[names.GAIT_PULSE]] == [
+    assert [m.name for m in got[topic(names.JOINT_STATES)]] == [list(names.JOINT_NAMES)] * 300
+    assert [(m.id, m.omega_c) for m in got[topic(names.GAIT_PULSE)]] == [
         (i, 10.0 + i) for i in range(0, 300, 10)]
-    assert [m.status[0].message for m in got[names.DIAGNOSTICS]] == ['0', '100', '200']
+    assert [m.status[0].message for m in got[topic(names.DIAGNOSTICS)]] == ['0', '100', '200']
 
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['version'] == 9 and meta['storage_identifier'] == 'mcap'
     assert meta['message_count'] == 300 + 30 + 3
     topics = {t['topic_metadata']['name']: t for t in meta['topics_with_message_count']}
-    offered = topics[names.GAIT_PULSE]['topic_metadata']['offered_qos_profiles']
+    offered = topics[topic(names.GAIT_PULSE)]['topic_metadata']['offered_qos_profiles']
     assert offered[0]['reliability'] == 'reliable' and offered[0]['durability'] == 'volatile'
-    assert topics[names.JOINT_STATES]['message_count'] == 300
-    assert topics[names.GAIT_PULSE]['topic_metadata']['type'] == 'trident_msgs/msg/GaitPulse'
+    assert topics[topic(names.JOINT_STATES)]['message_count'] == 300
+    pulses = topics[topic(names.GAIT_PULSE)]
+    assert pulses['topic_metadata']['type'] == 'trident_msgs/msg/GaitPulse'
 
 
 def test_recorder_splits_by_size_into_readable_files(make_node, executor, spin, processes,
@@ -151,7 +154,7 @@ def test_recorder_splits_by_size_into_readable_files(make_node, executor, spin, 
     assert all((bag / f).stat().st_size < 200_000 for f in files)
     assert [f['message_count'] for f in meta['files']] == [
         sum(1 for _ in read_ros2_messages(str(bag / f))) for f in files]
-    got = read_bag(bag)[names.JOINT_STATES]
+    got = read_bag(bag)[topic(names.JOINT_STATES)]
     assert [m.header.stamp.sec for m in got] == list(range(3000))
 
 
@@ -177,7 +180,7 @@ def test_kill9_recorder_then_recover_keeps_every_flushed_message(make_node, exec
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert 'truncated: crash_0.mcap' in out.stdout
-    got = read_bag(bag)[names.JOINT_STATES]
+    got = read_bag(bag)[topic(names.JOINT_STATES)]
     stamps = [m.header.stamp.sec for m in got]
     assert len(stamps) >= 1300 - 0.5 * 200 - 20  # at most one chunk period lost
     assert stamps == list(range(len(stamps)))  # an exact prefix of what was published
@@ -198,7 +201,7 @@ def test_recorder_keeps_latched_events_published_before_it_started(make_node, ex
     wait_matched(spin, executor, [pub])
     spin(executor, lambda: False, 1.0)
     assert processes.stop(rec) == 0, processes.output(rec)
-    got = read_bag(bag)[names.JUMP_METRICS]
+    got = read_bag(bag)[topic(names.JUMP_METRICS)]
     assert [m.jump_index for m in got] == [0, 1, 2]
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     offered = meta['topics_with_message_count'][0]['topic_metadata']['offered_qos_profiles']

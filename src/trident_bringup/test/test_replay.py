@@ -14,6 +14,7 @@ from trident_bringup.bagtypes import make_typestore
 from trident_bringup.bagwriter import BagWriter
 from trident_bringup.playback import BagSource, Pacer, PlaybackError
 from trident_common import names, qos
+from trident_common.names import absolute as topic  # bags: absolute names
 from trident_msgs.msg import GaitPulse
 
 T0 = 1_700_000_000_000_000_000  # [ns]
@@ -30,8 +31,8 @@ def joint_state(i: int) -> JointState:
 
 def write_mcap_bag(path, n=40):
     with BagWriter(path, make_typestore()) as bag:
-        js = bag.add_topic(names.JOINT_STATES, 'sensor_msgs/msg/JointState')
-        gp = bag.add_topic(names.GAIT_PULSE, 'trident_msgs/msg/GaitPulse')
+        js = bag.add_topic(topic(names.JOINT_STATES), 'sensor_msgs/msg/JointState')
+        gp = bag.add_topic(topic(names.GAIT_PULSE), 'trident_msgs/msg/GaitPulse')
         for i in range(n):
             bag.write(js, T0 + i * PERIOD, serialize_message(joint_state(i)))
             if i % 10 == 0:
@@ -42,7 +43,7 @@ def write_mcap_bag(path, n=40):
 def write_sqlite_bag(path, n=40):
     store = get_typestore(Stores.ROS2_JAZZY)
     with Writer(path, version=8, storage_plugin=StoragePlugin.SQLITE3) as bag:
-        conn = bag.add_connection(names.JOINT_STATES, 'sensor_msgs/msg/JointState',
+        conn = bag.add_connection(topic(names.JOINT_STATES), 'sensor_msgs/msg/JointState',
                                   typestore=store)
         for i in range(n):
             bag.write(conn, T0 + i * PERIOD, serialize_message(joint_state(i)))

@@ -47,34 +47,36 @@ def options_from_args(ns: argparse.Namespace) -> BringupOptions:
     return BringupOptions.from_strings(values)
 
 
-def disable_motors() -> str:
-    """Disable the motors; return what the backend answered."""
-    return 'motors: ' + set_motors(False, timeout=5.0)
+def disable_motors(namespace: str = '/') -> str:
+    """Disable the motors of the robot in ``namespace``; return what the backend answered."""
+    return 'motors: ' + set_motors(False, timeout=5.0, namespace=namespace)
 
 
 def main(args: list[str] | None = None) -> int:
     """Run the bringup until Ctrl-C / SIGTERM."""
-    ns = build_parser().parse_args(sys.argv[1:] if args is None else args)
+    args_ns = build_parser().parse_args(sys.argv[1:] if args is None else args)
     try:
-        options = options_from_args(ns)
+        options = options_from_args(args_ns)
         specs = describe(options)
     except DescriptionError as exc:
         print(f'bringup: {exc}', file=sys.stderr)
         return 2
-    if (busy := other_backend()) is not None:
+    ns = options.ros_namespace
+    if (busy := other_backend(namespace=ns)) is not None:
         print(f'bringup: {busy}', file=sys.stderr)
         return 1
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    bringup = Bringup(specs, log_dir=ns.log_dir, disable_motors=disable_motors,
+    bringup = Bringup(specs, log_dir=args_ns.log_dir,
+                      disable_motors=lambda: disable_motors(ns),
                       report=lambda text: print(text, flush=True))
     try:
         bringup.start()
     except LaunchError as exc:
         print(f'bringup: {exc}', file=sys.stderr)
         return 1
-    if ns.record:
+    if args_ns.record:
         missing = wait_for_subscriber('trident_recorder', published_topics(options),
                                       RECORDER_WAIT)
         print('bringup: recording every topic' if not missing else

@@ -35,14 +35,15 @@ def read_digest(bag: str | pathlib.Path) -> BagDigest:
     enabled = None
     with AnyReader([pathlib.Path(bag)], default_typestore=trident_typestore()) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
-        wanted = {names.HEAD_POSE, names.JUMP_METRICS, names.MOTOR_STATE}
+        head, metrics = names.absolute(names.HEAD_POSE), names.absolute(names.JUMP_METRICS)
+        wanted = {head, metrics, names.absolute(names.MOTOR_STATE)}
         conns = [c for c in reader.connections if c.topic in wanted]
         for conn, _, raw in reader.messages(connections=conns):
             msg = reader.deserialize(raw, conn.msgtype)
-            if conn.topic == names.HEAD_POSE:
+            if conn.topic == head:
                 times.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
                 xy.append((msg.pose.position.x, msg.pose.position.y))
-            elif conn.topic == names.JUMP_METRICS:
+            elif conn.topic == metrics:
                 jumps.append({k: float(getattr(msg, k)) for k in (
                     'jump_index', 'direction', 'apex_rise', 'net_rise', 'lateral_displacement',
                     'slip', 'duration', 'motor_work', 'efficiency')})

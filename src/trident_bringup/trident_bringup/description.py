@@ -8,6 +8,7 @@ on a pseudo-terminal; the other nodes, topics and parameters stay the same.
 from __future__ import annotations
 
 from collections.abc import Mapping
+import dataclasses
 from dataclasses import dataclass, field
 import enum
 import os
@@ -20,7 +21,7 @@ from trident_common import names
 BRINGUP_PACKAGE = 'trident_bringup'
 BRINGUP_CONFIG = 'trident.yaml'  # bringup-level parameters, keyed by node name
 DEFAULT_PORT = '/dev/serial/by-id/*Teensy*'  # glob, as the driver's own default
-EMULATOR_PORT = '/tmp/trident_emulator_tty'  # symlink the emulator creates to its pty
+EMULATOR_PORT = '/tmp/trident_emulator_tty'  # symlink the emulator creates to its pty (stem)
 
 
 class DescriptionError(ValueError):
@@ -44,13 +45,22 @@ class LaunchArgument:
     description: str
 
 
+def emulator_port(namespace: str = '/') -> str:
+    """Return the emulator's pty symlink: one per user and namespace, so none collide."""
+    ns = names.check_namespace(namespace)
+    suffix = '' if ns == '/' else '_' + ns[1:].replace('/', '_')
+    return f'{EMULATOR_PORT}_{os.getuid()}{suffix}'
+
+
 LAUNCH_ARGUMENTS = (
     LaunchArgument('backend', Backend.SIM.value,
                    'sim (simulated robot), robot (driver_node on the Teensy serial port) or '
                    'emulator (driver_node + teensy_emulator on a pseudo-terminal)'),
     LaunchArgument('port', '',
                    f'serial port of the Teensy (path or glob); robot default {DEFAULT_PORT}, '
-                   f'emulator default {EMULATOR_PORT} (the pty symlink)'),
+                   f'emulator default {EMULATOR_PORT}_<uid>[_<namespace>] (the pty symlink)'),
+    LaunchArgument('namespace', '', 'ROS namespace of the robot (e.g. r1): its nodes, topics, '
+                   'services and actions under /r1, its frames prefixed r1/'),
     LaunchArgument('record', 'false', 'also run the recorder (rosbag2, MCAP) on the Trident '
                    'topics'),
     LaunchArgument('bag', '', 'bag folder for record:=true (default rosbag2_<date>-<time>)'),
@@ -74,6 +84,7 @@ class NodeSpec:
     parameters: Mapping[str, object] = field(default_factory=dict)
     arguments: tuple[str, ...] = ()  # command-line arguments before --ros-args
     ready_file: str = ''  # start the next process only once this path exists
+    namespace: str = '/'  # absolute ROS namespace of the node
 
     @property
     def is_ros_node(self) -> bool:
@@ -85,6 +96,8 @@ class NodeSpec:
         if not self.is_ros_node:
             return []
         out = ['--ros-args', '-r', f'__node:={self.name}']
+        if self.namespace != '/':
+            out += ['-r', f'__ns:={self.namespace}']
         for path in self.param_files:
             out += ['--params-file', path]
         for key, value in self.parameters.items():
@@ -114,6 +127,7 @@ class BringupOptions:
     real_time_factor: float = 1.0
     telemetry_rate: float = 200.0
     config: str = ''
+    namespace: str = ''
 
     @classmethod
     def from_strings(cls, values: Mapping[str, str]) -> BringupOptions:
@@ -141,13 +155,23 @@ class BringupOptions:
             except ValueError:
                 raise DescriptionError(f'{name} {merged[name]!r} is not a number') from None
         return cls(backend=backend, port=merged['port'], record=record in ('true', '1'),
-                   bag=merged['bag'], config=merged['config'], **floats)
+                   bag=merged['bag'], config=merged['config'], namespace=merged['namespace'],
+                   **floats)
 
     def __post_init__(self) -> None:
         if self.real_time_factor < 0.0:
             raise DescriptionError(f'real_time_factor {self.real_time_factor} must be >= 0')
         if not 1.0 <= self.telemetry_rate <= 1000.0:
             raise DescriptionError(f'telemetry_rate {self.telemetry_rate} Hz outside 1..1000')
+        try:
+            names.check_namespace(self.namespace)
+        except names.NamespaceError as exc:
+            raise DescriptionError(str(exc)) from None
+
+    @property
+    def ros_namespace(self) -> str:
+        """The absolute namespace ('/' for none)."""
+        return names.check_namespace(self.namespace)
 
 
 def share_file(package: str, *parts: str) -> str:
@@ -180,14 +204,17 @@ def describe(options: BringupOptions) -> list[NodeSpec]:
     sim = options.backend is Backend.SIM
     # The sim publishes /clock and stamps with simulated time; everyone else follows it.
     common: dict[str, object] = {'use_sim_time': sim}
+    ns = options.ros_namespace
+    # per-robot frame ids (r1/head), as robot_state_publisher's frame_prefix
+    framed = {'frame_prefix': names.frame_prefix(ns)} if ns != '/' else {}
     specs: list[NodeSpec] = []
     if sim:
         specs.append(NodeSpec('trident_sim', 'sim_node', 'trident_sim', (config,), {
             'use_sim_time': False, 'publish_clock': True,
             'real_time_factor': options.real_time_factor,
-            'telemetry_rate': options.telemetry_rate}))
+            'telemetry_rate': options.telemetry_rate, **framed}))
     else:
-        port = options.port or (EMULATOR_PORT if options.backend is Backend.EMULATOR
+        port = options.port or (emulator_port(ns) if options.backend is Backend.EMULATOR
                                 else DEFAULT_PORT)
         if options.backend is Backend.EMULATOR:
             # --mocap: the emulator also stands in for the Vicon bridge (head markers)
@@ -201,23 +228,25 @@ def describe(options: BringupOptions) -> list[NodeSpec]:
     # robot_description and the chain's TF (the launch-only view uses robot_state_publisher
     # where installed; the bringup runs the same executables everywhere), and the markers
     specs.append(NodeSpec('trident_description', 'state_publisher', 'state_publisher',
-                          parameters=common))
+                          parameters={**common, **framed}))
     specs.append(NodeSpec('trident_description', 'visualizer', 'visualizer',
-                          parameters=common))
+                          parameters={**common, **framed}))
     specs.append(NodeSpec('trident_mocap', 'mocap_node', 'mocap_node',
-                          (share_file('trident_mocap', 'config', 'mocap.yaml'), config), common))
+                          (share_file('trident_mocap', 'config', 'mocap.yaml'), config),
+                          {**common, **framed}))
     specs.append(NodeSpec('trident_gait', 'gait_node', 'gait_node',
                           (share_file('trident_gait', 'config', 'gait.yaml'), config), common))
     if options.record:  # first, so it subscribes as the other nodes' topics appear
         specs.insert(0, NodeSpec(BRINGUP_PACKAGE, 'record', 'trident_recorder',
                                  arguments=('-o', options.bag) if options.bag else ()))
-    return specs
+    return [dataclasses.replace(s, namespace=ns) for s in specs]
 
 
 def published_topics(options: BringupOptions) -> tuple[str, ...]:
     """Return the topics the described nodes publish (the recorder waits to be on all)."""
-    topics = (names.JOINT_STATES, names.MOTOR_STATE, names.PULSE_STATUS, names.DIAGNOSTICS,
+    relative = (names.JOINT_STATES, names.MOTOR_STATE, names.PULSE_STATUS, names.DIAGNOSTICS,
               names.HEAD_POSE, names.JUMP_METRICS, names.GAIT_PULSE, names.GAIT_STATE,
               names.TF, names.TF_STATIC, names.ROBOT_DESCRIPTION, names.VISUALIZATION)
     # On the robot the lab's Vicon bridge publishes the markers, not a described node.
-    return topics + (() if options.backend is Backend.ROBOT else (names.MOCAP_MARKERS,))
+    relative += () if options.backend is Backend.ROBOT else (names.MOCAP_MARKERS,)
+    return tuple(names.absolute(t, options.ros_namespace) for t in relative)

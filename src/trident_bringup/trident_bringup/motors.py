@@ -1,4 +1,4 @@
-"""Switch the motors through ``/trident/enable`` from a tool (a short-lived client node)."""
+"""Switch the motors through ``trident/enable`` from a tool (a short-lived client node)."""
 from __future__ import annotations
 
 import os
@@ -15,48 +15,52 @@ class MotorCommandError(RuntimeError):
     """The backend did not answer, or refused, an enable/disable request."""
 
 
-def other_backend(timeout: float = 5.0) -> str | None:
-    """Return why a new backend must not start: one already serves ``/trident/enable``.
+def other_backend(timeout: float = 5.0, namespace: str = '/') -> str | None:
+    """Return why a new backend must not start: one already serves ``trident/enable`` there.
+
+    Only ``namespace`` counts: robots in other namespaces share the domain without conflict.
 
     With localhost-only discovery and no multicast on ``lo`` (these machines), probes found a
     running driver after 0.0-3.0 s (Fast DDS re-announces every 3 s), so 3 s was too short.
     """
     context = Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node('trident_backend_probe', context=context)
+    node = rclpy.create_node('trident_backend_probe', context=context, namespace=namespace)
+    service = names.absolute(names.ENABLE, namespace)
     try:
         if not node.create_client(SetBool, names.ENABLE).wait_for_service(timeout_sec=timeout):
             return None
-        return (f'a Trident backend already serves {names.ENABLE} on ROS_DOMAIN_ID='
+        return (f'a Trident backend already serves {service} on ROS_DOMAIN_ID='
                 f'{os.environ.get("ROS_DOMAIN_ID", "0")}; stop it or use another domain')
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=context)
 
 
-def set_motors(enabled: bool, timeout: float = 5.0) -> str:
-    """Call ``/trident/enable`` with ``enabled``; return the backend's message.
+def set_motors(enabled: bool, timeout: float = 5.0, namespace: str = '/') -> str:
+    """Call ``trident/enable`` in ``namespace`` with ``enabled``; return the backend's message.
 
     :raises MotorCommandError: when no backend answers within ``timeout`` or it refuses.
     """
     context = Context()
     # no signal handlers: the calling tool owns SIGINT/SIGTERM (bringup's shutdown sequence)
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node('trident_motor_switch', context=context)
+    node = rclpy.create_node('trident_motor_switch', context=context, namespace=namespace)
+    service = names.absolute(names.ENABLE, namespace)
     try:
         client = node.create_client(SetBool, names.ENABLE)
         if not client.wait_for_service(timeout_sec=timeout):
-            raise MotorCommandError(f'no backend serves {names.ENABLE} (waited {timeout} s)')
+            raise MotorCommandError(f'no backend serves {service} (waited {timeout} s)')
         future = client.call_async(SetBool.Request(data=enabled))
         executor = rclpy.executors.SingleThreadedExecutor(context=context)
         executor.add_node(node)
         executor.spin_until_future_complete(future, timeout_sec=timeout)
         executor.shutdown()
         if not future.done():
-            raise MotorCommandError(f'{names.ENABLE} did not answer within {timeout} s')
+            raise MotorCommandError(f'{service} did not answer within {timeout} s')
         response = future.result()
         if not response.success:
-            raise MotorCommandError(f'{names.ENABLE} refused: {response.message}')
+            raise MotorCommandError(f'{service} refused: {response.message}')
         return response.message
     finally:
         node.destroy_node()

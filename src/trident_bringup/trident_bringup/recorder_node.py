@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+import dataclasses
 import time
 
 from rclpy.node import Node
@@ -21,7 +22,7 @@ class RecorderNode(Node):
                  discovery_period: float = DISCOVERY_PERIOD) -> None:
         super().__init__('trident_recorder')
         self._session = session
-        self._filter = topic_filter
+        self._filter = dataclasses.replace(topic_filter, namespace=self.get_namespace())
         self._subs: dict[int, Subscription] = {}
         self._topics: set[str] = set()
         self._skipped: set[str] = set()

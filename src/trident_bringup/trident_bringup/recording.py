@@ -26,6 +26,7 @@ class TopicFilter:
 
     patterns: tuple[str, ...] = ()
     all_topics: bool = False
+    namespace: str = '/'  # the recorder's: the default set is the robot's in this namespace
 
     def matches(self, topic: str) -> bool:
         """Return whether ``topic`` is to be recorded (hidden topics never are)."""
@@ -34,8 +35,12 @@ class TopicFilter:
         if self.all_topics:
             return True
         if self.patterns:
-            return any(fnmatch.fnmatchcase(topic, p) for p in self.patterns)
-        return topic in names.RECORD_TOPICS or topic.startswith(names.RECORD_PREFIXES)
+            # relative patterns (the names of trident_common.names) in the recorder's namespace
+            return any(fnmatch.fnmatchcase(topic, names.absolute(p, self.namespace))
+                       for p in self.patterns)
+        ns = self.namespace
+        return (topic in {names.absolute(t, ns) for t in names.RECORD_TOPICS}
+                or topic.startswith(tuple(names.absolute(p, ns) for p in names.RECORD_PREFIXES)))
 
 
 def default_bag_name(now: datetime.datetime | None = None) -> str:

@@ -10,6 +10,7 @@ from rclpy.executors import ExternalShutdownException
 
 from trident_bringup.playback import BagSource, PlaybackError
 from trident_bringup.replay_node import ReplayNode
+from trident_common import names
 
 LINGER = 0.5  # [s] after the last message, so reliable subscribers get it before we leave
 
@@ -38,6 +39,9 @@ def main(args: list[str] | None = None) -> int:
     """Replay until the bag ends (or forever with --loop, until Ctrl-C / SIGTERM)."""
     argv = rclpy.utilities.remove_ros_args(sys.argv if args is None else ['replay', *args])
     options = build_parser().parse_args(argv[1:])
+    # a bag holds absolute names; a relative one (joint_states) means the root namespace's
+    options.topics = [names.absolute(n) for n in options.topics]
+    options.wait_for = [names.absolute(n) for n in options.wait_for]
     if not options.rate > 0.0:
         print(f'replay: --rate {options.rate} must be > 0', file=sys.stderr)
         return 2

@@ -240,11 +240,12 @@ class GaitNode(Node):
     def _motors_problem(self) -> str | None:
         motor = self._motor
         if motor is None:
-            return f'motor state unknown: nothing received on {names.MOTOR_STATE}'
+            return ('motor state unknown: nothing received on '
+                    f'{self.resolve_topic_name(names.MOTOR_STATE)}')
         if motor.estop:
-            return f'emergency stop latched: call {names.ENABLE}'
+            return f'emergency stop latched: call {self.resolve_service_name(names.ENABLE)}'
         if not motor.enabled:
-            return f'motors disabled: call {names.ENABLE}'
+            return f'motors disabled: call {self.resolve_service_name(names.ENABLE)}'
         return None
 
     # ---- the timer: all computing happens here ------------------------------------------------
@@ -351,7 +352,8 @@ class GaitNode(Node):
         position = self.position()
         if position is None:
             age = time.monotonic() - self._pose_time
-            raise PlanError(f'mocap stale: no head pose on {names.HEAD_POSE} for '
+            raise PlanError(f'mocap stale: no head pose on '
+                            f'{self.resolve_topic_name(names.HEAD_POSE)} for '
                             + (f'{age:.2f} s' if math.isfinite(age) else 'ever')
                             + f' (limit {self._p("mocap_timeout"):.2f} s)')
         cfg = self.planner_config

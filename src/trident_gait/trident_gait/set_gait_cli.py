@@ -60,7 +60,8 @@ def main(args: list[str] | None = None) -> int:
     try:
         client = node.create_client(SetGait, names.SET_GAIT)
         if not client.wait_for_service(timeout_sec=options.timeout):
-            print(f'set_gait: no service {names.SET_GAIT} (is gait_node running?)',
+            print(f'set_gait: no service {node.resolve_service_name(names.SET_GAIT)} (is '
+                  'gait_node running?)',
                   file=sys.stderr)
             return 2
         future = client.call_async(make_request(options))

@@ -103,13 +103,15 @@ class SteerClient:
     def run(self, args: argparse.Namespace) -> int:
         """Send the goal and print progress; return the exit code."""
         if not self.spin_until(self.client.server_is_ready, args.server_timeout):
-            print(f'steer: no action server on {names.STEER} (is gait_node running?)',
+            steer = self.node.resolve_service_name(names.STEER)
+            print(f'steer: no action server on {steer} (is gait_node running?)',
                   file=sys.stderr)
             return EXIT_UNAVAILABLE
         origin = (0.0, 0.0)
         if args.relative:
             if not self.spin_until(lambda: self.pose is not None, 5.0):
-                print(f'steer: --relative needs a head pose on {names.HEAD_POSE}; none received',
+                topic = self.node.resolve_topic_name(names.HEAD_POSE)
+                print(f'steer: --relative needs a head pose on {topic}; none received',
                       file=sys.stderr)
                 return EXIT_UNAVAILABLE
             origin = (self.pose.pose.position.x, self.pose.pose.position.y)

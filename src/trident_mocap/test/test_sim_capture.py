@@ -19,6 +19,7 @@ import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from trident_common import names
+from trident_common.names import absolute as topic  # bags: absolute names
 from trident_common.pulse import Pulse
 from trident_mocap.analysis import analyze, capture_from_nexus
 from trident_mocap.bagio import BagError, read_bag_capture, trident_typestore
@@ -176,9 +177,12 @@ def _write_bag(rec: Recording, path: pathlib.Path, storage: StoragePlugin) -> No
     order = np.arange(len(rec.t))
     order[[60, 61]] = order[[61, 60]]  # two frames delivered out of order
     with Writer(path, version=9, storage_plugin=storage) as writer:
-        c_mk = writer.add_connection(names.MOCAP_MARKERS, MarkerSet.__msgtype__, typestore=ts)
-        c_js = writer.add_connection(names.JOINT_STATES, JointState.__msgtype__, typestore=ts)
-        c_ms = writer.add_connection(names.MOTOR_STATE, MotorState.__msgtype__, typestore=ts)
+        c_mk = writer.add_connection(topic(names.MOCAP_MARKERS), MarkerSet.__msgtype__,
+                                     typestore=ts)
+        c_js = writer.add_connection(topic(names.JOINT_STATES), JointState.__msgtype__,
+                                     typestore=ts)
+        c_ms = writer.add_connection(topic(names.MOTOR_STATE), MotorState.__msgtype__,
+                                     typestore=ts)
         for k, i in enumerate(order):  # log time in delivery order
             msg = MarkerSet(header=header(rec.t[i], names.FRAME_WORLD), frame_number=int(i),
                             names=list(names.HEAD_MARKERS),
@@ -262,7 +266,7 @@ def test_bag_with_only_head_pose_is_analysed(recording, tmp_path) -> None:
     Time = ts.types['builtin_interfaces/msg/Time']
     bag = tmp_path / 'pose_bag'
     with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        conn = writer.add_connection(names.HEAD_POSE, PoseStamped.__msgtype__, typestore=ts)
+        conn = writer.add_connection(topic(names.HEAD_POSE), PoseStamped.__msgtype__, typestore=ts)
         for t, (x, y), th in zip(recording.t, recording.head, recording.theta1, strict=True):
             ns = int(round((t + 5.0) * 1e9))
             msg = PoseStamped(
@@ -286,6 +290,7 @@ def test_bag_without_mocap_topics_is_refused(tmp_path) -> None:
     ts = trident_typestore()
     bag = tmp_path / 'empty_bag'
     with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        writer.add_connection(names.JOINT_STATES, 'sensor_msgs/msg/JointState', typestore=ts)
+        writer.add_connection(topic(names.JOINT_STATES), 'sensor_msgs/msg/JointState',
+                              typestore=ts)
     with pytest.raises(BagError, match='neither /trident/mocap/markers nor /trident/head_pose'):
         read_bag_capture(bag, MarkerConfig())

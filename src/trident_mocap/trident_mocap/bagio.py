@@ -61,14 +61,18 @@ def trident_typestore(packages: Iterable[str] = TRIDENT_PACKAGES) -> Any:
 
 
 def _read_topics(path: pathlib.Path, topics: Iterable[str]) -> dict[str, list[Any]]:
-    """Deserialize every message of ``topics`` in a rosbag2 directory (MCAP or sqlite3)."""
-    wanted = set(topics)
-    out: dict[str, list[Any]] = {t: [] for t in wanted}
+    """Deserialize every message of ``topics`` in a rosbag2 directory (MCAP or sqlite3).
+
+    ``topics`` are the relative names of ``trident_common.names``, found in the root namespace;
+    the result is keyed by them.
+    """
+    wanted = {names.absolute(t): t for t in topics}
+    out: dict[str, list[Any]] = {t: [] for t in wanted.values()}
     try:
         with AnyReader([path], default_typestore=trident_typestore()) as reader:
             conns = [c for c in reader.connections if c.topic in wanted]
             for conn, _, raw in reader.messages(connections=conns):
-                out[conn.topic].append(reader.deserialize(raw, conn.msgtype))
+                out[wanted[conn.topic]].append(reader.deserialize(raw, conn.msgtype))
     except AnyReaderError as exc:
         raise BagError(f'{path}: cannot read the bag: {exc}') from None
     return out
@@ -130,7 +134,8 @@ def read_bag_capture(path: str | pathlib.Path, config: MarkerConfig, *,
                             config.max_gap)
         capture = Capture(track=track, telemetry=tel, source=str(path))
     else:
-        raise BagError(f'{path}: neither {names.MOCAP_MARKERS} nor {names.HEAD_POSE} in the '
+        raise BagError(f'{path}: neither {names.absolute(names.MOCAP_MARKERS)} nor '
+                       f'{names.absolute(names.HEAD_POSE)} in the '
                        'bag')
     capture.notes.extend(notes)
     return capture

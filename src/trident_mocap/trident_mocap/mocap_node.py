@@ -190,7 +190,8 @@ class MocapNode(Node):
         self.create_timer(1.0 / self._values['metrics_rate'], self._detect)
         self.create_timer(1.0, self._report)
         self.get_logger().info(f'mocap_node: {self.input_type} on {self.input_topic}, units '
-                               f'{self.marker_config.units}, publishing {names.HEAD_POSE}')
+                               f'{self.marker_config.units}, publishing '
+                               f'{self.resolve_topic_name(names.HEAD_POSE)}')
 
     # Parameters -----------------------------------------------------------------------------
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
