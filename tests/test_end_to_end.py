@@ -91,7 +91,8 @@ def start_bringup(processes, tmp_path, *args):
     return proc
 
 
-def steer_and_check_the_bag(processes, tmp_path, proc, goal=(0.0, 0.14)) -> dict[str, list]:
+def steer_and_check_the_bag(processes, tmp_path, proc, sim: bool, goal=(0.0, 0.14)
+                            ) -> dict[str, list]:
     """Steer to ``goal`` [m], stop the bringup; check the bag holds every topic and the goal."""
     steer = tool('trident_gait', 'steer', '--goal', *map(str, goal), '--timeout', '40')
     assert steer.returncode == 0, steer.stdout + steer.stderr
@@ -107,11 +108,11 @@ def steer_and_check_the_bag(processes, tmp_path, proc, goal=(0.0, 0.14)) -> dict
     assert_disabled_while_backend_ran(got[topic(names.MOTOR_STATE)])
     head = got[topic(names.HEAD_POSE)][-1].pose.position
     assert math.hypot(head.x - goal[0], head.y - goal[1]) < 0.06
-    assert_bag_shows_the_robot(got)
+    assert_bag_shows_the_robot(got, truth=sim)
     return got
 
 
-def assert_bag_shows_the_robot(got: dict[str, list]) -> None:
+def assert_bag_shows_the_robot(got: dict[str, list], truth: bool) -> None:
     """The bag has what Foxglove needs to draw the robot climbing: URDF, the whole TF tree."""
     (description,) = got[topic(names.ROBOT_DESCRIPTION)]
     assert '<robot name="trident">' in description.data
@@ -122,8 +123,8 @@ def assert_bag_shows_the_robot(got: dict[str, list]) -> None:
     for m in got[topic(names.TF)]:
         for t in m.transforms:
             moving.setdefault((t.header.frame_id, t.child_frame_id), []).append(t)
-    assert {('wall', 'head'), ('wall', 'head_truth'), ('link1', 'link2'),
-            ('link2', 'link3')} <= set(moving)
+    assert {('wall', 'head'), ('link1', 'link2'), ('link2', 'link3')} <= set(moving)
+    assert (('wall', 'head_truth') in moving) == truth  # the simulator's ground truth
     heads = moving[('wall', 'head')]
     stamps = {(t.header.stamp.sec, t.header.stamp.nanosec) for t in heads}
     # a transform for every measured pose, with its stamp (the recorder joins topics one by one)
@@ -137,7 +138,7 @@ def assert_bag_shows_the_robot(got: dict[str, list]) -> None:
 def test_sim_bringup_steers_to_the_goal_records_every_topic_and_replays_to_same_metrics(
         processes, tmp_path):
     proc = start_bringup(processes, tmp_path, '--backend', 'sim', '--real-time-factor', '2')
-    got = steer_and_check_the_bag(processes, tmp_path, proc)
+    got = steer_and_check_the_bag(processes, tmp_path, proc, sim=True)
     bag = tmp_path / 'bag'
     live = got[topic(names.JUMP_METRICS)]
     assert len(live) >= 1
@@ -185,7 +186,7 @@ def test_emulator_bringup_steers_to_the_goal_over_a_pty_through_the_driver(
     link.symlink_to(tmp_path / 'gone')  # left behind by a killed emulator
     proc = start_bringup(processes, tmp_path, '--backend', 'emulator', '--port', str(link))
     assert link.is_symlink() and pathlib.Path(link.resolve()).name.isdigit()  # /dev/pts/N
-    got = steer_and_check_the_bag(processes, tmp_path, proc)
+    got = steer_and_check_the_bag(processes, tmp_path, proc, sim=False)
 
     # the pulses went over the pty: the driver reported each one done, from firmware telemetry
     done = {m.id for m in got[topic(names.PULSE_STATUS)] if m.state == 4}  # PulseStatus.DONE

@@ -44,7 +44,8 @@ def test_tf_from_mocap_sim_truth_and_chain_agree(processes, make_node, executor,
     joints: list[JointState] = []
     status: list[PulseStatus] = []
     node.create_subscription(PoseStamped, names.HEAD_POSE, poses.append, qos.TELEMETRY)
-    node.create_subscription(TFMessage, names.TF, tf.append, qos.TF)
+    # deeper than qos.TF: this test keeps every transform, while the executor may lag
+    node.create_subscription(TFMessage, names.TF, tf.append, qos.TELEMETRY)
     node.create_subscription(TFMessage, names.TF_STATIC, static.append, qos.TF_STATIC_LISTENER)
     node.create_subscription(JointState, names.JOINT_STATES, joints.append, qos.TELEMETRY)
     node.create_subscription(PulseStatus, names.PULSE_STATUS, status.append, qos.COMMAND)
@@ -69,13 +70,16 @@ def test_tf_from_mocap_sim_truth_and_chain_agree(processes, make_node, executor,
     assert (wall.x, wall.w) == (math.sin(half), math.cos(half))
 
     heads, truths = edges[('wall', 'head')], edges[('wall', 'head_truth')]
+    last = max(heads)  # a pose may have arrived before the TF message sent after it
     for pose in poses:  # mocap's TF: the same stamps and values as its PoseStamped
+        if _key(pose.header.stamp) > last:
+            continue
         t = heads[_key(pose.header.stamp)].transform
         assert (t.translation.x, t.translation.y) == (pose.pose.position.x,
                                                       pose.pose.position.y)
         assert t.rotation.z == pose.pose.orientation.z
     common = sorted(set(heads) & set(truths))
-    assert len(common) > 50
+    assert len(common) > 20  # the truth comes at 50 Hz
     for key in common:  # no marker noise: mocap measures the truth
         a, b = heads[key].transform, truths[key].transform
         assert math.hypot(a.translation.x - b.translation.x,

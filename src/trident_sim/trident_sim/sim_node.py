@@ -4,8 +4,8 @@ A timer advances :class:`~trident_sim.backend.SimBackend` by whole 1 kHz control
 real time scaled by ``real_time_factor``, or as fast as possible (``real_time_factor`` 0). When
 not in real time (or with ``publish_clock``) the node publishes ``/clock`` and stamps every
 message with the simulated time, so the rest of the system can run with ``use_sim_time``.
-The ground truth of the head goes on ``/tf`` as ``wall -> <frame_prefix>head_truth`` at the
-marker rate, beside what mocap measures (``head``).
+The ground truth of the head goes on ``/tf`` as ``wall -> <frame_prefix>head_truth`` at
+``TRUTH_RATE`` (every other marker frame, with its stamp), beside what mocap measures (``head``).
 """
 from __future__ import annotations
 
@@ -44,6 +44,7 @@ FAST_CHUNK = 0.1  # [s] simulated per timer callback when running as fast as pos
 MAX_LAG = 0.2  # [s] simulated; further behind than this the real-time anchor is reset
 MAX_TELEMETRY_RATE = 1000.0  # [Hz] docs/contract.md#backend-topics
 SHUTDOWN_ACK_TIMEOUT = 0.5  # [s] wait for readers to acknowledge the final motor state
+TRUTH_RATE = 50.0  # [Hz] simulated; enough to draw, and light on a recorder that takes /tf
 
 
 def _range(text: str, lo: float, hi: float, read_only: bool = False) -> ParameterDescriptor:
@@ -65,6 +66,7 @@ class SimNode(Node):
                                    drag=g('drag').value)
         self._markers = MarkerSource(self._marker_config({}))
         self._ticks_per_marker = round(CONTROL_RATE / MARKER_RATE)
+        self._ticks_per_truth = round(CONTROL_RATE / TRUTH_RATE)
         self._set_telemetry_rate(g('telemetry_rate').value)
         self._rtf = g('real_time_factor').value
         self._clock_on = g('publish_clock').value or self._rtf != 1.0
@@ -238,7 +240,8 @@ class SimNode(Node):
                 s = backend.plant
                 head, theta1 = s.head_point(), s.theta1()
                 self._markers.capture(backend.t, head, theta1)
-                self._publish_truth(head, theta1)
+                if ticks % self._ticks_per_truth == 0:
+                    self._publish_truth(head, theta1)
             if self._markers.pending:
                 for frame in self._markers.due(backend.t):
                     self._publish_markers(frame)
