@@ -128,8 +128,11 @@ def assert_bag_shows_the_robot(got: dict[str, list], truth: bool) -> None:
     heads = moving[('wall', 'head')]
     stamps = {(t.header.stamp.sec, t.header.stamp.nanosec) for t in heads}
     # a transform for every measured pose, with its stamp (the recorder joins topics one by one)
+    # (and the recording stops one topic at a time: the last pose may outlive its transform)
+    last = max(stamps)
     late = [p for p in got[topic(names.HEAD_POSE)][20:]
-            if (p.header.stamp.sec, p.header.stamp.nanosec) not in stamps]
+            if (p.header.stamp.sec, p.header.stamp.nanosec) not in stamps
+            and (p.header.stamp.sec, p.header.stamp.nanosec) < last]
     assert late == []
     rise = heads[-1].transform.translation.y - heads[0].transform.translation.y
     assert rise > 0.05  # the recorded head frame climbs
