@@ -13,7 +13,8 @@ import pytest
 from tf2_msgs.msg import TFMessage
 
 from trident_bringup.motors import set_motors
-from trident_common import names, qos
+from trident_common import names
+from trident_common_ros import qos
 from trident_msgs.msg import GaitPulse
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

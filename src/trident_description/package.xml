@@ -14,8 +14,11 @@
   <depend>visualization_msgs</depend>
   <depend>tf2_msgs</depend>
   <depend>builtin_interfaces</depend>
+  <depend>rcl_interfaces</depend>
+  <exec_depend>ament_index_python</exec_depend>
   <depend>trident_msgs</depend>
   <depend>trident_common</depend>
+  <depend>trident_common_ros</depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- view.launch.py: the stock tools where installed (apt), this package's own otherwise -->
   <exec_depend>launch</exec_depend>
@@ -24,6 +27,9 @@
   <exec_depend>rviz2</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-numpy</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
+  <test_depend>python3-pytest-rerunfailures</test_depend>
   <!-- an independent URDF parser and kinematics for the tests (pip: pytransform3d) -->
   <test_depend>python3-pytransform3d-pip</test_depend>
   <test_depend>python3-lxml</test_depend>

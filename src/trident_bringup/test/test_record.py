@@ -17,8 +17,9 @@ from sensor_msgs.msg import JointState
 import yaml
 
 from trident_bringup.recording import TopicFilter
-from trident_common import names, qos
+from trident_common import names
 from trident_common.names import absolute as topic  # bags and the graph: absolute names
+from trident_common_ros import qos
 from trident_msgs.msg import GaitPulse
 
 ROOT = pathlib.Path(__file__).resolve().parents[3]

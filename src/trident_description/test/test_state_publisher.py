@@ -9,7 +9,7 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 import yaml
 
-from trident_common import qos
+from trident_common_ros import qos
 
 JOINTS = [(0.4, -0.7), (-1.2, 0.3), (0.0, 1.5)]
 

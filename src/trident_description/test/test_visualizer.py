@@ -5,7 +5,7 @@ from geometry_msgs.msg import Point, PoseStamped
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import Marker, MarkerArray
 
-from trident_common import qos
+from trident_common_ros import qos
 from trident_msgs.msg import Obstacle, SteerPlan
 
 

@@ -18,7 +18,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
-from trident_common import names, qos
+from trident_common import names
+from trident_common_ros import qos
 from trident_description.description import DescriptionError, load_description
 from trident_description.frames import moving_transforms, static_transforms
 from trident_description.node_main import run

@@ -14,7 +14,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import Marker, MarkerArray
 
-from trident_common import names, qos
+from trident_common import names
+from trident_common_ros import qos
 from trident_description.node_main import run
 from trident_description.scene import (
     Box,

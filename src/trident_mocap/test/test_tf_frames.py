@@ -14,8 +14,9 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 from tf2_msgs.msg import TFMessage
 
-from trident_common import names, qos
+from trident_common import names
 from trident_common.robot import default_robot
+from trident_common_ros import qos
 from trident_msgs.msg import GaitPulse, PulseStatus
 from trident_sim.dynamics import link_points
 

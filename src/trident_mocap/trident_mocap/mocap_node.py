@@ -25,10 +25,11 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
-from trident_common import names, qos
-from trident_common.convert import stamp_from_seconds
+from trident_common import names
 from trident_common.frames import WALL_ORIGIN, WALL_TILT
 from trident_common.robot import Wall
+from trident_common_ros import qos
+from trident_common_ros.convert import stamp_from_seconds
 from trident_description.frames import head_in_wall, wall_in_world
 from trident_description.tf_convert import check_frame_prefix, fill, tf_message
 from trident_mocap.live import LiveAnalyzer

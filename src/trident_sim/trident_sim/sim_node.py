@@ -25,11 +25,12 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 from tf2_msgs.msg import TFMessage
 
-from trident_common import names, qos
-from trident_common.convert import pulse_from_msg, stamp_from_ns, stamp_from_seconds
+from trident_common import names
 from trident_common.frames import WALL_ORIGIN, WALL_TILT
 from trident_common.robot import default_robot
-from trident_common.shutdown import init_keeping_context
+from trident_common_ros import qos
+from trident_common_ros.convert import pulse_from_msg, stamp_from_ns, stamp_from_seconds
+from trident_common_ros.shutdown import init_keeping_context
 from trident_description.frames import head_in_wall
 from trident_description.tf_convert import check_frame_prefix, tf_message
 from trident_msgs.msg import GaitPulse, MarkerSet, MotorState, PulseStatus
@@ -143,6 +144,11 @@ class SimNode(Node):
             ('marker_noise', 0.0, _range('marker position noise, std per axis [m]', 0.0, 0.1)),
             ('marker_latency', 0.0, _range('capture-to-publication latency [s]', 0.0, 1.0)),
             ('marker_drop_rate', 0.0, _range('probability of a dropped frame [-]', 0.0, 1.0)),
+            ('marker_dropout_period', 0.0, _range(
+                'the head cluster is lost every this many simulated seconds (0 = never) [s]',
+                0.0, 3600.0)),
+            ('marker_dropout_duration', 0.0, _range(
+                'for this long each dropout period [s]', 0.0, 3600.0)),
             ('marker_occlusion_rate', 0.0, _range(
                 'probability a marker is occluded in a frame [-]', 0.0, 1.0)),
             ('random_seed', 0, ParameterDescriptor(description='seed of the marker noise',
@@ -165,7 +171,9 @@ class SimNode(Node):
             return changes.get(name, g(name).value)
         return MarkerConfig(v('marker_noise'), v('marker_latency'), v('marker_drop_rate'),
                             v('marker_occlusion_rate'), g('wall_tilt').value,
-                            tuple(g('wall_origin').value), g('random_seed').value)
+                            tuple(g('wall_origin').value), g('random_seed').value,
+                            dropout_period=v('marker_dropout_period'),
+                            dropout_duration=v('marker_dropout_duration'))
 
     def _validate_parameters(self, params: list[Parameter]) -> SetParametersResult:
         changes = {p.name: p.value for p in params}
