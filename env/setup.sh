@@ -29,6 +29,25 @@ if [ ${#missing[@]} -gt 0 ]; then
   fi
 fi
 
+# The firmware's cross build and its tests on an emulated Cortex-M4F (make test runs them):
+# Debian's Arm toolchain and QEMU, installed only when missing (about 1.5 min, 400 MB).
+arm_missing=()
+command -v arm-none-eabi-g++ >/dev/null 2>&1 || arm_missing+=(gcc-arm-none-eabi
+  libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib)
+[ -e /usr/lib/arm-none-eabi/newlib ] || arm_missing+=(libnewlib-arm-none-eabi)
+command -v qemu-system-arm >/dev/null 2>&1 || arm_missing+=(qemu-system-arm)
+if [ ${#arm_missing[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "[setup] apt-get install ${arm_missing[*]}"
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+      --no-install-recommends "${arm_missing[@]}" >/dev/null
+  else
+    echo "[setup] missing firmware tools: ${arm_missing[*]} (e.g. sudo apt-get install" \
+      "${arm_missing[*]})" >&2
+    exit 1
+  fi
+fi
+
 # A system install is one whose prefix (not our .venv) provides rclpy, e.g. /opt/ros/jazzy.
 mode=wheels
 if [ "${ROS_DISTRO:-}" = jazzy ]; then
@@ -81,13 +100,17 @@ done
 want_build=$( (echo "${base_paths[*]}"; cd src && find . -type f ! -name '*.py' ! -name '*.pyc' \
     ! -path '*/test/*' ! -path '*/__pycache__/*' | sort;
   cd .. && find src env/ros_shims -type f \( -name '*.msg' -o -name '*.srv' -o -name '*.action' -o -name 'package.xml' \
-    -o -name 'setup.py' -o -name 'setup.cfg' -o -name 'CMakeLists.txt' \) | sort | xargs cat) \
+    -o -name 'setup.py' -o -name 'setup.cfg' -o -name 'CMakeLists.txt' \) | sort | xargs cat;
+  cat tests/package.xml tests/setup.py) \
   | sha256sum | cut -c1-16)
 if [ "$(cat "$stamp_dir/build" 2>/dev/null)" != "$want_build" ] || [ ! -f install/local_setup.bash ]; then
   echo "[setup] colcon build"
-  colcon --log-base log build --symlink-install --base-paths "${base_paths[@]}" \
+  # --symlink-install leaves links to files a pull removed; colcon then fails to copy them
+  [ -d build ] && find build -xtype l -delete
+  # tests/ is the test-only package trident_tests (the end-to-end tests), for colcon test.
+  colcon --log-base log build --symlink-install --base-paths "${base_paths[@]}" tests \
     --event-handlers console_cohesion- summary+ \
-    --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$venv/bin/python" \
+    --cmake-args -DBUILD_TESTING=ON -DPython3_EXECUTABLE="$venv/bin/python" \
     > log/colcon-build.txt 2>&1 || { tail -60 log/colcon-build.txt >&2; exit 1; }
   tail -3 log/colcon-build.txt
   echo "$want_build" > "$stamp_dir/build"

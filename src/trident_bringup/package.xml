@@ -8,11 +8,13 @@
   <license>Apache-2.0</license>
 
   <depend>rclpy</depend>
+  <depend>lifecycle_msgs</depend>
   <depend>trident_msgs</depend>
   <depend>trident_common</depend>
   <depend>trident_description</depend>
   <depend>trident_sim</depend>
   <depend>trident_driver</depend>
+  <depend>trident_emulator</depend>
   <depend>trident_gait</depend>
   <depend>trident_mocap</depend>
   <depend>std_msgs</depend>

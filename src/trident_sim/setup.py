@@ -30,6 +30,7 @@ setup(
             'optimize = trident_sim.studies.optimize:main',
             'jump = trident_sim.studies.jump:main',
             'uncertainty = trident_sim.studies.uncertainty:main',
+            'calibrate = trident_sim.studies.calibrate:main',
         ],
     },
 )

@@ -59,8 +59,6 @@ LAUNCH_ARGUMENTS = (
     LaunchArgument('port', '',
                    f'serial port of the Teensy (path or glob); robot default {DEFAULT_PORT}, '
                    f'emulator default {EMULATOR_PORT}_<uid>[_<namespace>] (the pty symlink)'),
-    LaunchArgument('namespace', '', 'ROS namespace of the robot (e.g. r1): its nodes, topics, '
-                   'services and actions under /r1, its frames prefixed r1/'),
     LaunchArgument('record', 'false', 'also run the recorder (rosbag2, MCAP) on the Trident '
                    'topics'),
     LaunchArgument('bag', '', 'bag folder for record:=true (default rosbag2_<date>-<time>)'),
@@ -70,6 +68,8 @@ LAUNCH_ARGUMENTS = (
                    'JointState/MotorState rate of the backend [Hz], 1..1000'),
     LaunchArgument('config', '', f'bringup parameter file (default share/{BRINGUP_PACKAGE}/'
                    f'config/{BRINGUP_CONFIG})'),
+    LaunchArgument('namespace', '', 'ROS namespace of the robot (e.g. r1): its nodes, topics, '
+                   'services and actions under /r1, its frames prefixed r1/'),
 )
 
 
@@ -218,7 +218,7 @@ def describe(options: BringupOptions) -> list[NodeSpec]:
                                 else DEFAULT_PORT)
         if options.backend is Backend.EMULATOR:
             # --mocap: the emulator also stands in for the Vicon bridge (head markers)
-            specs.append(NodeSpec('trident_driver', 'teensy_emulator', '',
+            specs.append(NodeSpec('trident_emulator', 'teensy_emulator', '',
                                   arguments=('--link', port, '--mocap'), ready_file=port))
         driver_yaml = share_file('trident_driver', 'config', 'driver.yaml')
         specs.append(NodeSpec('trident_driver', 'driver_node', 'trident_driver',

@@ -29,6 +29,7 @@ ROBOT_FILE = 'robot.yaml'
 WALL_FILE = 'wall.yaml'
 
 Overlay = Union[str, os.PathLike, Mapping[str, Any]]
+STOP_MODELS = ('spring_damper', 'none')  # joint stop models (docs/joint_stops_and_slip.md)
 
 
 class RobotFileError(ValueError):
@@ -55,6 +56,10 @@ def _tilt(v: float) -> str | None:
     return None if 0.0 <= v < math.pi / 2 else 'must be in [0, pi/2) rad'
 
 
+def _stop_model(v: str) -> str | None:
+    return None if v in STOP_MODELS else f'must be one of {", ".join(STOP_MODELS)}'
+
+
 def _point(v: tuple[float, ...]) -> str | None:
     return None if len(v) == 3 else 'needs 3 numbers (x, y, z)'
 
@@ -68,6 +73,9 @@ SCHEMA: dict[str, tuple[str, str, _Check | None]] = {
     'link.com': ('-', _NUMBER, _fraction),
     'link.inertia_scale': ('-', _NUMBER, _positive),
     'joint.limit': ('rad', _NUMBER, _joint_limit),
+    'joint.stop.model': ('-', _TEXT, _stop_model),
+    'joint.stop.stiffness': ('N*m/rad', _NUMBER, _non_negative),
+    'joint.stop.damping': ('N*m*s/rad', _NUMBER, _non_negative),
     'markers.along': ('m', _NUMBER, _positive),
     'markers.across': ('m', _NUMBER, _positive),
     'markers.height': ('m', _NUMBER, _non_negative),
@@ -75,6 +83,7 @@ SCHEMA: dict[str, tuple[str, str, _Check | None]] = {
     'drag.vertical': ('N', _NUMBER, _non_negative),
     'drag.velocity_epsilon': ('m/s', _NUMBER, _positive),
     'contact.slip': ('m', _NUMBER, _non_negative),
+    'contact.slip_min_rise': ('m', _NUMBER, _non_negative),
     'supply.voltage': ('V', _NUMBER, _positive),
     'encoder.counts_per_motor_rev': ('counts/rev', _NUMBER, _positive),
     'motor.installed': ('-', _TEXT, None),
@@ -161,9 +170,13 @@ class Robot:
 
     link: Link
     joint_limit: float  # [rad] +- range of each joint
+    joint_stop: str  # stop model at the limits: 'spring_damper' or 'none'
+    stop_stiffness: float  # [N*m/rad]
+    stop_damping: float  # [N*m*s/rad]
     markers: MarkerLayout
     drag: Drag
     slip: float  # [m] slip down the wall at re-attachment
+    slip_min_rise: float  # [m] a flight rising less keeps the spines engaged (no slip)
     supply_voltage: float  # [V]
     counts_per_motor_rev: float  # [counts/rev] encoder on the motor shaft
     motor: str  # installed preset name
@@ -390,11 +403,15 @@ def load_robot(overlays: Iterable[Overlay] = (), robot_file: Overlay | None = No
         link=Link(values['link.length'], values['link.mass'], values['link.com'],
                   values['link.inertia_scale']),
         joint_limit=values['joint.limit'],
+        joint_stop=values['joint.stop.model'],
+        stop_stiffness=values['joint.stop.stiffness'],
+        stop_damping=values['joint.stop.damping'],
         markers=MarkerLayout(values['markers.along'], values['markers.across'],
                              values['markers.height']),
         drag=Drag(values['drag.lateral'], values['drag.vertical'],
                   values['drag.velocity_epsilon']),
         slip=values['contact.slip'],
+        slip_min_rise=values['contact.slip_min_rise'],
         supply_voltage=values['supply.voltage'],
         counts_per_motor_rev=values['encoder.counts_per_motor_rev'],
         motor=values['motor.installed'],

@@ -27,6 +27,13 @@ markers:                    # Vicon head markers, rigid on link 1 around the hea
 joint:
   limit:                    # +-90 deg from straight, both joints
     {value: 1.5707963267948966, unit: rad, source: 'paper: hardware range +-90 deg per joint'}
+  stop:                     # one-sided spring-damper at +-limit (docs/joint_stops_and_slip.md)
+    model:                  # 'none' reproduces the model without stops bit for bit
+      {value: spring_damper, unit: '-', source: 'model choice: the printed links collide at +-90 deg (docs/joint_stops_and_slip.md)'}
+    stiffness:              # ~1 deg deep at impact
+      {value: 100.0, unit: N*m/rad, source: 'model choice: ~1 deg penetration, stable plant step (docs/joint_stops_and_slip.md)'}
+    damping:                # coefficient of restitution ~0.45
+      {value: 0.1, unit: N*m*s/rad, source: 'model choice: restitution ~0.45 (docs/joint_stops_and_slip.md)'}
 
 drag:                       # Coulomb drag of the wall on each link, at its CoM
   lateral:
@@ -39,6 +46,8 @@ drag:                       # Coulomb drag of the wall on each link, at its CoM
 contact:
   slip:                     # slip down the wall at each re-attachment
     {value: 0.0, unit: m, source: 'model default for single jumps; the robot slips ~5 mm (paper)'}
+  slip_min_rise:            # a hop rising less keeps the spines hooked: no slip charged
+    {value: 1.0e-3, unit: m, source: 'model choice: micro-hops rise 0.01-0.04 mm, jumps 5-90 mm (docs/joint_stops_and_slip.md)'}
 
 supply:
   voltage:                  # 3S LiPo

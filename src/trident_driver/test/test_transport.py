@@ -123,14 +123,67 @@ def test_write_timeout_keeps_the_port_open_and_the_next_frame_starts_clean(tmp_p
         pty.close()
 
 
+def sched_fifo_allowed() -> OSError | None:
+    """Try SCHED_FIFO 1 in a scratch thread: None if this process may, else the refusal."""
+    outcome: list[OSError | None] = []
+
+    def probe() -> None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+        except OSError as err:
+            outcome.append(err)
+        else:
+            outcome.append(None)
+
+    thread = threading.Thread(target=probe)
+    thread.start()
+    thread.join()
+    return outcome[0]
+
+
 def test_reader_priority_is_applied_or_the_refusal_reported(tmp_path):
+    refusal = sched_fifo_allowed()  # what this machine allows decides the one right answer
     pty = Pty(str(tmp_path / 'teensy'))
     transport = SerialTransport(pty.link, lambda: None, priority=1)
     transport.start()
     try:
         wait_event(transport, PortEventKind.OPENED)
-        status = transport.priority_status
-        assert status == 'SCHED_FIFO 1' or status.startswith('normal (SCHED_FIFO 1 refused')
+        if refusal is None:
+            assert transport.priority_status == 'SCHED_FIFO 1'
+            tid = transport._thread.native_id
+            assert os.sched_getscheduler(tid) == os.SCHED_FIFO
+            assert os.sched_getparam(tid).sched_priority == 1
+        else:
+            assert transport.priority_status == f'normal (SCHED_FIFO 1 refused: {refusal})'
+    finally:
+        transport.stop()
+        pty.close()
+
+
+def test_a_raising_packet_handler_is_reported_and_the_reader_goes_on(tmp_path):
+    pty = Pty(str(tmp_path / 'teensy'))
+    delivered: list[Packet] = []
+
+    def on_packets(packets: list[Packet], _now: float) -> None:
+        if not delivered:
+            delivered.extend(packets)
+            raise RuntimeError('injected handler bug')
+        delivered.extend(packets)
+
+    transport = SerialTransport(pty.link, lambda: None, on_packets=on_packets)
+    transport.start()
+    try:
+        wait_event(transport, PortEventKind.OPENED)
+        os.write(pty.master, encode_frame(Packet(0x80, 1, b'\x01')))
+        failure = wait_event(transport, PortEventKind.HANDLER_ERROR)
+        assert failure.reason == 'RuntimeError: injected handler bug'
+        assert failure.packets == [Packet(0x80, 1, b'\x01')]
+        os.write(pty.master, encode_frame(Packet(0x80, 2, b'\x02')))
+        deadline = time.monotonic() + 3.0
+        while len(delivered) < 2 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert delivered == [Packet(0x80, 1, b'\x01'), Packet(0x80, 2, b'\x02')]
+        assert transport.handler_errors == 1
     finally:
         transport.stop()
         pty.close()
