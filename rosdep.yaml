@@ -26,3 +26,11 @@ python3-pytest-rerunfailures:
   ubuntu:
     apt:
       packages: [python3-pytest-rerunfailures]
+python3-pytransform3d-pip:
+  ubuntu:
+    pip:
+      packages: [pytransform3d]
+python3-pyarrow-pip:
+  ubuntu:
+    pip:
+      packages: [pyarrow]

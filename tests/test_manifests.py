@@ -39,6 +39,9 @@ ROSDEP_KEY = {
     'rosbags': 'python3-rosbags-pip',
     'mcap': 'python3-mcap-pip',
     'mcap_ros2': 'python3-mcap-ros2-support-pip',
+    'pyarrow': 'python3-pyarrow-pip',
+    'pytransform3d': 'python3-pytransform3d-pip',
+    'lxml': 'python3-lxml',
 }
 # pytest plugins the suite needs without importing them (pyproject's timeout, make test's reruns)
 PYTEST_PLUGINS = ('python3-pytest-timeout', 'python3-pytest-rerunfailures')

@@ -11,6 +11,7 @@
   <depend>lifecycle_msgs</depend>
   <depend>trident_msgs</depend>
   <depend>trident_common</depend>
+  <depend>trident_description</depend>
   <depend>trident_sim</depend>
   <depend>trident_driver</depend>
   <depend>trident_emulator</depend>
@@ -34,6 +35,8 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-psutil</test_depend>
+  <test_depend>geometry_msgs</test_depend>
+  <test_depend>tf2_msgs</test_depend>
   <test_depend>python3-mcap-ros2-support-pip</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-pytest-rerunfailures</test_depend>

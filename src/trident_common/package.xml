@@ -11,8 +11,9 @@
   <exec_depend>python3-yaml</exec_depend>
   <!-- finds the installed robot file; without it the source tree's is used -->
   <exec_depend>ament_index_python</exec_depend>
-  <!-- the robot file (config/robot.yaml, wall.yaml) that trident_common.robot reads -->
-  <exec_depend>trident_description</exec_depend>
+  <!-- trident_common.robot reads trident_description's robot file (config/robot.yaml,
+       wall.yaml), but trident_description's nodes use trident_common, so declaring it here
+       would be a cycle: every package that uses trident_common declares trident_description. -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>

@@ -10,10 +10,12 @@
   <depend>rclpy</depend>
   <depend>trident_msgs</depend>
   <depend>trident_common</depend>
+  <depend>trident_description</depend>
   <depend>std_msgs</depend>
   <depend>sensor_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>diagnostic_msgs</depend>
+  <depend>tf2_msgs</depend>
   <depend>std_srvs</depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
@@ -35,6 +37,9 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-psutil</test_depend>
+  <!-- the URDF read by an independent parser (pip: pytransform3d) -->
+  <test_depend>python3-pytransform3d-pip</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-pytest-rerunfailures</test_depend>
 

@@ -19,6 +19,7 @@ def spec_action(spec: NodeSpec) -> Node | ExecuteProcess:
     if not spec.is_ros_node:  # the emulator: its installed executable, no `ros2 run` shell
         return ExecuteProcess(cmd=command_line(spec), output='screen', name=spec.executable)
     return Node(package=spec.package, executable=spec.executable, name=spec.name,
+                namespace=spec.namespace,
                 parameters=[*spec.param_files, dict(spec.parameters)],
                 arguments=list(spec.arguments), output='screen')
 

@@ -28,7 +28,8 @@ def managed(specs: list[NodeSpec]) -> tuple[list[NodeSpec], list[str]]:
     for spec in specs:
         if (spec.package, spec.executable) == DRIVER:
             spec = replace(spec, parameters={**spec.parameters, 'autostart': False})
-            nodes.append(spec.name)
+            # the fully qualified name, e.g. r1/trident_driver under --namespace r1
+            nodes.append(f'{spec.namespace.strip("/")}/{spec.name}'.lstrip('/'))
         out.append(spec)
     return out, nodes
 

@@ -76,6 +76,9 @@ SCHEMA: dict[str, tuple[str, str, _Check | None]] = {
     'joint.stop.model': ('-', _TEXT, _stop_model),
     'joint.stop.stiffness': ('N*m/rad', _NUMBER, _non_negative),
     'joint.stop.damping': ('N*m*s/rad', _NUMBER, _non_negative),
+    'markers.along': ('m', _NUMBER, _positive),
+    'markers.across': ('m', _NUMBER, _positive),
+    'markers.height': ('m', _NUMBER, _non_negative),
     'drag.lateral': ('N', _NUMBER, _non_negative),
     'drag.vertical': ('N', _NUMBER, _non_negative),
     'drag.velocity_epsilon': ('m/s', _NUMBER, _positive),
@@ -112,6 +115,20 @@ class Link:
     def inertia(self) -> float:
         """Moment of inertia about the CoM, ``k_isf*m*L^2/12`` [kg*m^2]."""
         return self.inertia_scale * self.mass * self.length ** 2 / 12.0
+
+
+@dataclass(frozen=True)
+class MarkerLayout:
+    """The four Vicon head markers on link 1, offsets from the head point P1."""
+
+    along: float  # [m] head1 / head2 at +-along on link 1's axis
+    across: float  # [m] head3 / head4 at +-across, perpendicular in the wall plane
+    height: float  # [m] all four out of the wall
+
+    def offsets(self) -> tuple[tuple[float, float, float], ...]:
+        """Return head1..head4 in the head frame (x along link 1, z out of the wall) [m]."""
+        a, c, h = self.along, self.across, self.height
+        return ((a, 0.0, h), (-a, 0.0, h), (0.0, c, h), (0.0, -c, h))
 
 
 @dataclass(frozen=True)
@@ -156,6 +173,7 @@ class Robot:
     joint_stop: str  # stop model at the limits: 'spring_damper' or 'none'
     stop_stiffness: float  # [N*m/rad]
     stop_damping: float  # [N*m*s/rad]
+    markers: MarkerLayout
     drag: Drag
     slip: float  # [m] slip down the wall at re-attachment
     slip_min_rise: float  # [m] a flight rising less keeps the spines engaged (no slip)
@@ -227,7 +245,7 @@ def _share_dir() -> pathlib.Path:
         return _source_dir()
     try:
         return pathlib.Path(get_package_share_directory(PACKAGE)) / 'config'
-    except (PackageNotFoundError, ValueError):
+    except (PackageNotFoundError, ValueError, OSError):  # OSError: AMENT_PREFIX_PATH unset
         return _source_dir()
 
 
@@ -388,6 +406,8 @@ def load_robot(overlays: Iterable[Overlay] = (), robot_file: Overlay | None = No
         joint_stop=values['joint.stop.model'],
         stop_stiffness=values['joint.stop.stiffness'],
         stop_damping=values['joint.stop.damping'],
+        markers=MarkerLayout(values['markers.along'], values['markers.across'],
+                             values['markers.height']),
         drag=Drag(values['drag.lateral'], values['drag.vertical'],
                   values['drag.velocity_epsilon']),
         slip=values['contact.slip'],

@@ -112,7 +112,8 @@ class TridentCommander:
         res = self._call(self._enable, SetBool.Request(data=enabled), timeout,
                          'is a backend running?')
         if not res.success:
-            raise CommanderError(f'{names.ENABLE} refused: {res.message}')
+            enable = self.node.resolve_service_name(names.ENABLE)
+            raise CommanderError(f'{enable} refused: {res.message}')
         return res.message
 
     def set_gait(self, regime: Regime | str, pulses: int = 0, gamma_max: float = 0.0,
@@ -142,11 +143,13 @@ class TridentCommander:
         if relative:
             head = self.head(timeout)
             if head is None:
-                raise CommanderError(f'a relative goal needs a head pose on {names.HEAD_POSE}; '
+                pose = self.node.resolve_topic_name(names.HEAD_POSE)
+                raise CommanderError(f'a relative goal needs a head pose on {pose}; '
                                      'none received')
             origin = head
         if not self.spin_until(self._steer.server_is_ready, timeout):
-            raise CommanderError(f'no action server on {names.STEER} (is gait_node running?)')
+            steer = self.node.resolve_service_name(names.STEER)
+            raise CommanderError(f'no action server on {steer} (is gait_node running?)')
         goal = steer_goal((x + origin[0], y + origin[1]), tolerance, obstacles, max_pulses)
         self._feedback, self._on_feedback, self._result = None, on_feedback, None
         sent = self._steer.send_goal_async(goal, feedback_callback=self._feedback_cb)

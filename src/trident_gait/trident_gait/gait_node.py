@@ -275,19 +275,21 @@ class GaitNode(Node):
     def _backend_problem(self) -> str | None:
         silent = self._steady.now().nanoseconds * 1e-9 - self._motor_received
         if self._motor is None:
-            return f'no motor state on {names.MOTOR_STATE} yet'
+            return f'no motor state on {self.resolve_topic_name(names.MOTOR_STATE)} yet'
         if silent > self._p('backend_timeout'):
-            return f'last motor state on {names.MOTOR_STATE} {silent:.1f} s ago'
+            topic = self.resolve_topic_name(names.MOTOR_STATE)
+            return f'last motor state on {topic} {silent:.1f} s ago'
         return None
 
     def _motors_problem(self) -> str | None:
         motor = self._motor
         if motor is None:
-            return f'motor state unknown: nothing received on {names.MOTOR_STATE}'
+            topic = self.resolve_topic_name(names.MOTOR_STATE)
+            return f'motor state unknown: nothing received on {topic}'
         if motor.estop:
-            return f'emergency stop latched: call {names.ENABLE}'
+            return f'emergency stop latched: call {self.resolve_service_name(names.ENABLE)}'
         if not motor.enabled:
-            return f'motors disabled: call {names.ENABLE}'
+            return f'motors disabled: call {self.resolve_service_name(names.ENABLE)}'
         return None
 
     def _first_motor_state(self, timeout: float) -> Future:

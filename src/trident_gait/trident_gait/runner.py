@@ -416,7 +416,8 @@ class Runner:
         # than real time); only a stream that has stopped (Vicon lost the head) ends the goal.
         silent = now - max(job.wait_since, self.pose_progress)
         if silent > t.mocap_grace:
-            job.finish(Outcome.FAILED, f'mocap stale: no new head pose on {names.HEAD_POSE} for '
+            pose = names.absolute(names.HEAD_POSE)
+            job.finish(Outcome.FAILED, f'mocap stale: no new head pose on {pose} for '
                        f'{silent:.1f} s' + (f' (the last is {age:.1f} s old)'
                                              if math.isfinite(age) else '')
                        + f', longer than the grace period mocap_grace = {t.mocap_grace:.1f} s')

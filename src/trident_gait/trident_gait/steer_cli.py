@@ -69,7 +69,8 @@ def run(commander: TridentCommander, args: argparse.Namespace) -> int:
     """Send the goal, print progress and the result; return the exit code."""
     try:
         if not commander.wait_until_ready(args.server_timeout):
-            print(f'steer: no action server on {names.STEER} (is gait_node running?)',
+            steer = commander.node.resolve_service_name(names.STEER)
+            print(f'steer: no action server on {steer} (is gait_node running?)',
                   file=sys.stderr)
             return EXIT_UNAVAILABLE
         accepted = commander.steer_to(
