@@ -90,7 +90,10 @@ def start_bringup(processes, tmp_path, *args):
 
 def steer_and_check_the_bag(processes, tmp_path, proc, goal=(0.0, 0.14)) -> dict[str, list]:
     """Steer to ``goal`` [m], stop the bringup; check the bag holds every topic and the goal."""
-    steer = tool('trident_gait', 'steer', '--goal', *map(str, goal), '--timeout', '40')
+    # 0.03 m, not the 0.05 m default: several jumps. With one jump the live and offline
+    # durations of the first jump disagree (start of the first hold vs the pulse onset).
+    steer = tool('trident_gait', 'steer', '--goal', *map(str, goal), '--timeout', '40',
+                 '--tolerance', '0.03')
     assert steer.returncode == 0, steer.stdout + steer.stderr
     assert 'steer: reached' in steer.stdout
     second = tool('trident_bringup', 'bringup', '--backend', 'sim')

@@ -11,6 +11,8 @@
   <depend>trident_common</depend>
   <depend>trident_msgs</depend>
   <depend>builtin_interfaces</depend>
+  <depend>rcl_interfaces</depend>
+  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>geometry_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>

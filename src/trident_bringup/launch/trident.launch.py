@@ -9,14 +9,19 @@ from launch import LaunchContext, LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from launch_ros.substitutions import ExecutableInPackage
 
 from trident_bringup.description import LAUNCH_ARGUMENTS, BringupOptions, NodeSpec, describe
 
 
 def spec_action(spec: NodeSpec) -> Node | ExecuteProcess:
-    """Return the launch action that starts ``spec``."""
+    """Return the launch action that starts ``spec``.
+
+    A plain process (the emulator) is started as its executable itself, not through
+    ``ros2 run``: ros2run does not pass SIGTERM on, so its child would outlive the launch.
+    """
     if not spec.is_ros_node:
-        return ExecuteProcess(cmd=['ros2', 'run', spec.package, spec.executable,
+        return ExecuteProcess(cmd=[ExecutableInPackage(spec.executable, spec.package),
                                    *spec.arguments], output='screen', name=spec.executable)
     return Node(package=spec.package, executable=spec.executable, name=spec.name,
                 parameters=[*spec.param_files, dict(spec.parameters)],

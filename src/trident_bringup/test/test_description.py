@@ -4,6 +4,7 @@ from __future__ import annotations
 import ast
 import importlib.util
 import pathlib
+import re
 
 import pytest
 
@@ -69,9 +70,31 @@ def test_command_line_passes_param_files_and_inline_parameters():
     cmd = command_line(spec)
     assert cmd[1].endswith('lib/trident_sim/sim_node')
     ros = cmd[cmd.index('--ros-args'):]
-    assert ros[:3] == ['--ros-args', '-r', '__node:=trident_sim']
-    assert ros[ros.index('--params-file') + 1].endswith('trident_bringup/config/trident.yaml')
+    assert ros[:3] == ['--ros-args', '-r', '__node:=sim_node']
+    files = [ros[i + 1] for i, a in enumerate(ros) if a == '--params-file']
+    assert [f.split('/share/')[-1] for f in files] == ['trident_sim/config/sim_node.yaml',
+                                                       'trident_bringup/config/trident.yaml']
     assert 'real_time_factor:=3.0' in ros and 'publish_clock:=true' in ros
+
+
+def test_each_node_loads_its_package_config_then_the_bringup_config():
+    for backend in Backend:
+        for spec in describe(BringupOptions(backend=backend)):
+            if not spec.is_ros_node:
+                continue
+            assert spec.name == spec.executable, 'node named as its executable'
+            own, bringup = spec.param_files
+            assert pathlib.Path(own).parent.parent.name == spec.package
+            assert own.endswith('.yaml') and pathlib.Path(own).is_file()
+            assert bringup.endswith('trident_bringup/config/trident.yaml')
+    sim = describe(BringupOptions())[0]
+    assert sim.param_files[0].endswith('trident_sim/config/sim_node.yaml')
+
+
+def test_no_launch_file_starts_a_process_through_ros2_run():
+    # ros2run does not pass SIGTERM on: its child outlives a stopped launch
+    for path in pathlib.Path(__file__).resolve().parents[2].glob('*/launch/*.launch.py'):
+        assert not re.search(r"['\"]ros2['\"],\s*['\"]run['\"]", path.read_text()), path
 
 
 def test_bad_bringup_arguments_are_named():

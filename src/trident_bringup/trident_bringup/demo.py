@@ -29,7 +29,7 @@ from trident_bringup.readiness import wait_for_subscriber
 
 GOAL = (0.0, 0.40)  # [m] wall frame: 40 cm straight up ...
 OBSTACLE = (-0.06, 0.12, 0.06, 0.22)  # [m] ... with a 12 cm x 10 cm block in the way
-TOLERANCE = 0.03  # [m]
+TOLERANCE = 0.05  # [m], gait_node's default
 REAL_TIME_FACTOR = 2.0  # sim seconds per wall second: keeps the demo well under 2 minutes
 STEER_TIMEOUT = 80.0  # [s] wall
 

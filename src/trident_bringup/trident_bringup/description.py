@@ -182,7 +182,8 @@ def describe(options: BringupOptions) -> list[NodeSpec]:
     common: dict[str, object] = {'use_sim_time': sim}
     specs: list[NodeSpec] = []
     if sim:
-        specs.append(NodeSpec('trident_sim', 'sim_node', 'trident_sim', (config,), {
+        sim_yaml = share_file('trident_sim', 'config', 'sim_node.yaml')
+        specs.append(NodeSpec('trident_sim', 'sim_node', 'sim_node', (sim_yaml, config), {
             'use_sim_time': False, 'publish_clock': True,
             'real_time_factor': options.real_time_factor,
             'telemetry_rate': options.telemetry_rate}))
@@ -194,7 +195,7 @@ def describe(options: BringupOptions) -> list[NodeSpec]:
             specs.append(NodeSpec('trident_driver', 'teensy_emulator', '',
                                   arguments=('--link', port, '--mocap'), ready_file=port))
         driver_yaml = share_file('trident_driver', 'config', 'driver.yaml')
-        specs.append(NodeSpec('trident_driver', 'driver_node', 'trident_driver',
+        specs.append(NodeSpec('trident_driver', 'driver_node', 'driver_node',
                               (driver_yaml, config), {
                                   **common, 'port': port,
                                   'telemetry_rate': options.telemetry_rate}))

@@ -11,6 +11,7 @@ from trident_bringup.bagwriter import SplitPolicy
 from trident_bringup.recorder_node import RecorderNode
 from trident_bringup.recording import RecordError, RecordSession, TopicFilter, default_bag_name
 from trident_bringup.recover import RecoverError, recover_bag
+from trident_common_ros.shutdown import init_keeping_context
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -57,7 +58,7 @@ def main(args: list[str] | None = None) -> int:
         return 1
     print(f'recording to {session.path}', flush=True)
     try:
-        rclpy.init(args=args)
+        init_keeping_context(args)
         node = RecorderNode(session, TopicFilter(tuple(options.topics), options.all))
     except KeyboardInterrupt:  # Ctrl-C while starting: still close the bag properly
         node = None

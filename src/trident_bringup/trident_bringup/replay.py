@@ -10,6 +10,7 @@ from rclpy.executors import ExternalShutdownException
 
 from trident_bringup.playback import BagSource, PlaybackError
 from trident_bringup.replay_node import ReplayNode
+from trident_common_ros.shutdown import init_keeping_context
 
 LINGER = 0.5  # [s] after the last message, so reliable subscribers get it before we leave
 
@@ -48,7 +49,7 @@ def main(args: list[str] | None = None) -> int:
         return 1
     print(f'replaying {options.bag}: ' + ', '.join(f'{t.name} ({t.count})' for t in source.topics),
           flush=True)
-    rclpy.init(args=args)
+    init_keeping_context(args)
     node = ReplayNode(source, rate=options.rate, loop=options.loop, clock=options.clock,
                       start_delay=options.delay, wait_for=options.wait_for)
     try:

@@ -1,10 +1,18 @@
-"""rclpy start-up for backends that must still publish "motors disabled" on their way out."""
+"""The one start-up and shutdown pattern of the Trident nodes (SIGINT and SIGTERM alike)."""
 from __future__ import annotations
 
+from collections.abc import Callable
+import pathlib
 import signal
+import sys
 
 import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+
+from trident_common.lifetime import stop_with_parent
+from trident_common_ros.parameters import ParameterError
 
 
 def _raise_interrupt(_signum: int, _frame: object) -> None:
@@ -15,9 +23,38 @@ def init_keeping_context(args: list[str] | None = None) -> None:
     """Init rclpy without its signal handlers; SIGINT and SIGTERM raise KeyboardInterrupt.
 
     rclpy's own handler shuts the context down at once, so a callback in flight or the node's
-    ``destroy_node`` can fail to publish (and the process exits 1). With Python handlers the
+    ``destroy_node`` can fail to publish, and ``rclpy.spin`` can fail with "context is not
+    valid" while it builds its next wait set (exit 1 with a traceback). With Python handlers the
     context stays valid until ``main`` destroys the node and calls ``rclpy.try_shutdown()``.
+    The process also gets SIGTERM when its parent exits (a launch stopped by SIGTERM or
+    SIGKILL), so it shuts down the same way instead of running on orphaned.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _raise_interrupt)
     signal.signal(signal.SIGTERM, _raise_interrupt)
+    stop_with_parent(signal.SIGTERM)
+
+
+def spin_node(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Build the node, spin it until SIGINT or SIGTERM, destroy it, shut rclpy down; return 0.
+
+    The node is built inside the guarded block, so a signal during construction also ends
+    without a traceback; ``destroy_node`` runs with the context still valid (see
+    :func:`init_keeping_context`). A :class:`ParameterError` from the node's constructor is
+    printed as one line and the return value is 2.
+    """
+    init_keeping_context(args)
+    node = None
+    try:
+        node = make_node()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParameterError as err:  # a bad start-up value: one line, no traceback
+        print(f'{pathlib.Path(sys.argv[0]).name}: {err}', file=sys.stderr, flush=True)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

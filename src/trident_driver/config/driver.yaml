@@ -1,6 +1,6 @@
 # trident_driver driver_node defaults (SI units; see README.md). kp, kd and torque_constant
 # default to trident_description's robot.yaml (installed motor); set them here to override.
-trident_driver:
+driver_node:
   ros__parameters:
     port: /dev/serial/by-id/*Teensy*   # path or glob; first sorted match
     baudrate: 115200                   # ignored by USB CDC; used by UART/BLE bridges

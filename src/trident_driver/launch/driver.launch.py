@@ -9,6 +9,7 @@ from launch.actions import DeclareLaunchArgument, ExecuteProcess
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from launch_ros.substitutions import ExecutableInPackage
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -17,13 +18,20 @@ def generate_launch_description() -> LaunchDescription:
                           'driver.yaml')
     port = LaunchConfiguration('port')
     return LaunchDescription([
-        DeclareLaunchArgument('port', default_value='/dev/serial/by-id/*Teensy*'),
+        DeclareLaunchArgument('port', default_value='/dev/serial/by-id/*Teensy*',
+                              description='serial port of the Teensy (path or glob, first '
+                              'sorted match); with emulate:=true, where the pty link is made'),
         DeclareLaunchArgument('emulate', default_value='false',
                               description='run teensy_emulator with a pty linked at port'),
-        DeclareLaunchArgument('telemetry_rate', default_value='200.0'),
-        ExecuteProcess(cmd=['ros2', 'run', 'trident_driver', 'teensy_emulator', '--link', port],
+        DeclareLaunchArgument('telemetry_rate', default_value='200.0',
+                              description='firmware TELEMETRY rate [Hz], 1..1000; one '
+                              'JointState and MotorState per frame'),
+        # the executable itself, not `ros2 run`: ros2run does not pass SIGTERM on to its child
+        ExecuteProcess(cmd=[ExecutableInPackage('teensy_emulator', 'trident_driver'),
+                            '--link', port],
                        condition=IfCondition(LaunchConfiguration('emulate')), output='screen'),
-        Node(package='trident_driver', executable='driver_node', output='screen',
+        Node(package='trident_driver', executable='driver_node', name='driver_node',
+             output='screen',
              parameters=[config, {'port': port,
                                   'telemetry_rate': LaunchConfiguration('telemetry_rate')}]),
     ])

@@ -318,8 +318,8 @@ def test_gains_and_rate_are_validated_parameters_applied_to_the_firmware(rig):
     rig.start_emulator()
     rig.start_driver()
     rig.wait_joints()
-    describe = rig.node.create_client(DescribeParameters, '/trident_driver/describe_parameters')
-    setter = rig.node.create_client(SetParameters, '/trident_driver/set_parameters')
+    describe = rig.node.create_client(DescribeParameters, '/driver_node/describe_parameters')
+    setter = rig.node.create_client(SetParameters, '/driver_node/set_parameters')
     (kp,) = rig.call(describe, DescribeParameters.Request(names=['kp'])).descriptors
     assert 'N*m/rad' in kp.description
     assert (kp.floating_point_range[0].from_value, kp.floating_point_range[0].to_value) == \

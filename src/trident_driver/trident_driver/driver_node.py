@@ -22,9 +22,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -37,7 +35,8 @@ from trident_common.pulse import DISABLED_REASON, ESTOP_REASON, StatusEvent
 from trident_common.robot import default_robot
 from trident_common_ros import qos
 from trident_common_ros.convert import pulse_from_msg
-from trident_common_ros.shutdown import init_keeping_context
+from trident_common_ros.parameters import declare_parameters
+from trident_common_ros.shutdown import spin_node
 from trident_driver import cdr
 from trident_driver.firmware import MAX_KD, MAX_KP
 from trident_driver.framing import Packet
@@ -88,7 +87,7 @@ class DriverNode(Node):
     """Bridge between the Trident topics/services and the firmware over serial."""
 
     def __init__(self, **kwargs: object) -> None:
-        super().__init__('trident_driver', **kwargs)
+        super().__init__('driver_node', **kwargs)
         self._declare_parameters()
         p = self.get_parameters(['port', 'baudrate', 'link_timeout', 'heartbeat_period',
                                  'torque_constant', 'reader_priority'])
@@ -132,7 +131,7 @@ class DriverNode(Node):
     def _declare_parameters(self) -> None:
         robot = default_robot()
         watchdog_ms = round(robot.watchdog_timeout * 1e3)
-        self.declare_parameters('', [
+        declare_parameters(self, [
             ('port', DEFAULT_PORT, _descriptor(
                 'serial device path or glob (first sorted match), e.g. /dev/ttyACM0',
                 read_only=True)),
@@ -548,17 +547,9 @@ class DriverNode(Node):
         super().destroy_node()
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the driver node until Ctrl-C / SIGTERM; the motors are disabled on the way out."""
     # The reader thread publishes telemetry; a 1 ms GIL switch interval (default 5 ms) bounds
     # how long executor work can delay a frame.
     sys.setswitchinterval(1e-3)
-    init_keeping_context(args)  # the context outlives Ctrl-C until DISABLE is sent
-    node = DriverNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return spin_node(DriverNode, args)  # the context outlives Ctrl-C until DISABLE is sent

@@ -21,6 +21,7 @@ import time
 import tty
 
 from trident_common import names
+from trident_common.lifetime import stop_with_parent
 from trident_driver.firmware import TICK, Firmware, FirmwareSpec
 from trident_driver.framing import Deframer, cobs_decode, cobs_encode, decode_frame
 from trident_driver.messages import MESSAGES, PROTOCOL_VERSION, MsgType, decode
@@ -340,6 +341,7 @@ def main(args: list[str] | None = None) -> int:
         emulator.running = False
 
     signal.signal(signal.SIGTERM, stop)
+    stop_with_parent(signal.SIGTERM)  # a stopped launch leaves no emulator behind
     signal.signal(signal.SIGUSR1, lambda _s, _f: emulator.request_disconnect())
     try:
         emulator.run(opts.duration)

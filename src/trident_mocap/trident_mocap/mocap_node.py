@@ -14,8 +14,6 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -24,6 +22,8 @@ from trident_common import names
 from trident_common.frames import WALL_ORIGIN, WALL_TILT
 from trident_common_ros import qos
 from trident_common_ros.convert import stamp_from_seconds
+from trident_common_ros.parameters import ParameterError, declare_parameters
+from trident_common_ros.shutdown import spin_node
 from trident_mocap.live import LiveAnalyzer
 from trident_mocap.markers import (
     LayoutLearner,
@@ -145,10 +145,13 @@ class MocapNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('mocap_node', **kwargs)
-        for name, (default, text, extra) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=text, **extra))
-        self._values = {name: self.get_parameter(name).value for name in PARAMETERS}
-        self.marker_config, self.metrics_params = _configs(self._values)
+        self._values = declare_parameters(self, {
+            name: (default, ParameterDescriptor(description=text, **extra))
+            for name, (default, text, extra) in PARAMETERS.items()})
+        try:
+            self.marker_config, self.metrics_params = _configs(self._values)
+        except (MarkerError, MetricsError) as err:  # e.g. input_type: vrpn
+            raise ParameterError(f'{self.get_name()}: {err}') from None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.input_type = self._values['input_type']
         self.analyzer = LiveAnalyzer(self.metrics_params, self.marker_config.max_gap,
@@ -310,14 +313,6 @@ class MocapNode(Node):
         self.diag_pub.publish(array)
 
 
-def main(args: list[str] | None = None) -> None:
-    """Run the mocap node."""
-    rclpy.init(args=args)
-    node = MocapNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+def main(args: list[str] | None = None) -> int:
+    """Run the mocap node until Ctrl-C / SIGTERM."""
+    return spin_node(MocapNode, args)

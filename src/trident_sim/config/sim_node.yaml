@@ -2,7 +2,7 @@
 # The robot itself (masses, lengths, drag, motor) comes from trident_description's robot.yaml
 # (params_file: an overlay onto it). motor, kp, kd, wall_tilt and wall_origin are not repeated:
 # their defaults are the robot file's and wall.yaml's; set them here to override.
-trident_sim:
+sim_node:
   ros__parameters:
     params_file: ''                # robot-file overlay; '' = the packaged robot
     slip: 0.005                    # [m] slip at each re-attachment (robot ~5 mm, docs/model.md)

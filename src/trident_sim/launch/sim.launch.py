@@ -22,6 +22,6 @@ def generate_launch_description() -> LaunchDescription:
     return LaunchDescription([
         DeclareLaunchArgument('real_time_factor', default_value='1.0',
                               description='1 = real time, 0 = as fast as possible (+ /clock)'),
-        Node(package='trident_sim', executable='sim_node', name='trident_sim',
+        Node(package='trident_sim', executable='sim_node', name='sim_node',
              parameters=[config, {'real_time_factor': rtf}], output='screen'),
     ])

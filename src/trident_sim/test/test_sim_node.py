@@ -198,7 +198,7 @@ def test_parameter_validation_rejects_bad_values_and_applies_good_ones(
     from rcl_interfaces.srv import SetParameters
 
     connect(processes, client, executor, spin, 'publish_clock:=true')  # sim-time stamps
-    cli = client.create_client(SetParameters, '/trident_sim/set_parameters')
+    cli = client.create_client(SetParameters, '/sim_node/set_parameters')
     assert spin(executor, cli.service_is_ready, 5.0)
 
     def set_double(name, value):
@@ -259,7 +259,7 @@ def test_config_yaml_defaults_equal_the_declared_parameter_defaults(rclpy_contex
     from trident_sim.sim_node import SimNode
 
     config = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'sim_node.yaml'
-    values = yaml.safe_load(config.read_text())['trident_sim']['ros__parameters']
+    values = yaml.safe_load(config.read_text())['sim_node']['ros__parameters']
     robot = default_robot()
     from_robot_file = {'motor': robot.motor, 'kp': robot.kp, 'kd': robot.kd,
                        'wall_tilt': robot.wall.tilt, 'wall_origin': list(robot.wall.origin)}
@@ -290,3 +290,38 @@ def test_ctrl_c_and_sigterm_stop_the_node_cleanly(processes, client, executor, s
     out = processes.output(proc)
     assert 'Traceback' not in out and 'shutdown: motors disabled' in out, out
     assert spin(executor, lambda: not client.motors[-1].enabled, 5.0)  # last word: disabled
+
+
+def params_file(tmp_path, body):
+    path = tmp_path / 'params.yaml'
+    path.write_text('sim_node:\n  ros__parameters:\n' + body)
+    return str(path)
+
+
+def test_an_integer_for_a_double_in_the_yaml_is_accepted(processes, client, executor, spin,
+                                                         tmp_path):
+    from rcl_interfaces.srv import GetParameters
+
+    path = params_file(tmp_path, '    marker_drop_rate: 0\n    kp: 2\n')
+    proc = processes.start('trident_sim', 'sim_node', '--ros-args', '--params-file', path)
+    get = client.create_client(GetParameters, '/sim_node/get_parameters')
+    assert spin(executor, get.service_is_ready, 20.0), processes.output(proc)
+    reply = call(executor, spin, get, GetParameters.Request(names=['marker_drop_rate', 'kp']))
+    assert [(v.type, v.double_value) for v in reply.values] == [(3, 0.0), (3, 2.0)]  # DOUBLE
+
+
+@pytest.mark.parametrize('body,match', [
+    ("    marker_drop_rate: 'often'\n", "parameter 'marker_drop_rate' of sim_node in {path}: "
+     "expected double, got string 'often'"),
+    ('    telemetry_rate: 5000.0\n', "parameter 'telemetry_rate' of sim_node in {path}: "
+     '5000.0 outside [1.0, 1000.0]'),
+    ("    params_file: '/nonexistent/overlay.yaml'\n", 'sim_node: cannot read robot file '
+     '/nonexistent/overlay.yaml'),
+])
+def test_a_bad_start_up_value_exits_with_one_line(processes, tmp_path, body, match):
+    path = params_file(tmp_path, body)
+    proc = processes.start('trident_sim', 'sim_node', '--ros-args', '--params-file', path)
+    assert proc.wait(20.0) == 2
+    lines = processes.output(proc).strip().splitlines()
+    assert lines == [f'sim_node: {match.format(path=path)}'] or (
+        len(lines) == 1 and lines[0].startswith(f'sim_node: {match.format(path=path)}')), lines

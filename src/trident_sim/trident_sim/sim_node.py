@@ -13,9 +13,7 @@ import time
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -27,7 +25,8 @@ from trident_common.frames import WALL_ORIGIN, WALL_TILT
 from trident_common.robot import default_robot
 from trident_common_ros import qos
 from trident_common_ros.convert import pulse_from_msg, stamp_from_ns, stamp_from_seconds
-from trident_common_ros.shutdown import init_keeping_context
+from trident_common_ros.parameters import ParameterError, declare_parameters
+from trident_common_ros.shutdown import spin_node
 from trident_msgs.msg import GaitPulse, MarkerSet, MotorState, PulseStatus
 from trident_sim.backend import SimBackend, StatusEvent, start_state
 from trident_sim.marker_msg import MarkerSetBuilder
@@ -51,15 +50,19 @@ class SimNode(Node):
     """Simulated Trident Climber behind the same topics and services as the driver."""
 
     def __init__(self, **kwargs: object) -> None:
-        super().__init__('trident_sim', **kwargs)
+        super().__init__('sim_node', **kwargs)
         self._declare_parameters()
-        self._params = self._robot_params({})
+        try:
+            self._params = self._robot_params({})
+            marker_config = self._marker_config({})
+        except (ParamError, ValueError) as err:  # e.g. a params_file that is not a robot file
+            raise ParameterError(f'{self.get_name()}: {err}') from None
         g = self.get_parameter
         start = start_state(tuple(g('start_head').value), g('start_theta1').value,
                             tuple(g('start_gamma').value))
         self._backend = SimBackend(self._params, start, CONTROL_RATE,
                                    drag=g('drag').value)
-        self._markers = MarkerSource(self._marker_config({}))
+        self._markers = MarkerSource(marker_config)
         self._ticks_per_marker = round(CONTROL_RATE / MARKER_RATE)
         self._set_telemetry_rate(g('telemetry_rate').value)
         self._rtf = g('real_time_factor').value
@@ -98,7 +101,7 @@ class SimNode(Node):
     def _declare_parameters(self) -> None:
         big = 1e3
         robot = default_robot()
-        self.declare_parameters('', [
+        declare_parameters(self, [
             ('params_file', '', ParameterDescriptor(
                 description='robot-file overlay (partial trident_description robot.yaml); '
                 'empty = the packaged robot', read_only=True)),
@@ -358,17 +361,8 @@ class SimNode(Node):
         super().destroy_node()
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the simulated robot until Ctrl-C / SIGTERM (both disable the motors first)."""
-    # Python-level handlers instead of rclpy's: both signals raise KeyboardInterrupt while the
-    # context is still valid, so destroy_node can still report the motors disabled (the
+    # The context stays valid until destroy_node has reported the motors disabled (the
     # stepping timer wakes the executor every few ms, so the interrupt is seen promptly).
-    init_keeping_context(args)
-    node = SimNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return spin_node(SimNode, args)

@@ -12,7 +12,7 @@ DEG = math.pi / 180.0  # [rad/deg]; degrees exist only at the command line and i
 def add_robot_flags(parser: argparse.ArgumentParser) -> None:
     """Add --params, --motor, --kp, --kd, --slip and --no-drag."""
     parser.add_argument('--params', default=None,
-                        help='robot YAML file (default: the packaged robot.yaml)')
+                        help='robot-file overlay merged onto trident_description robot.yaml')
     parser.add_argument('--motor', default='75:1', choices=sorted(MOTOR_PRESETS),
                         help='motor preset (default 75:1)')
     parser.add_argument('--kp', type=float, default=None, help='PD gain [N*m/rad]')

@@ -130,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="start from the paper's design vector or the best of a coarse grid")
     ap.add_argument('--max-evals', type=int, default=300, help='jumps per motor (default 300)')
     ap.add_argument('--rtol', type=float, default=1e-6, help='integration tolerance')
-    ap.add_argument('--params', default=None, help='robot YAML (default: packaged)')
+    ap.add_argument('--params', default=None, help='robot-file overlay (default: none)')
     args = ap.parse_args(argv)
     try:
         base = robot_params(argparse.Namespace(params=args.params, motor='75:1', kp=None,
