@@ -151,7 +151,7 @@ class MocapNode(Node):
         try:
             self.marker_config, self.metrics_params = _configs(self._values)
         except (MarkerError, MetricsError) as err:  # e.g. input_type: vrpn
-            raise ParameterError(f'{self.get_name()}: {err}') from None
+            raise ParameterError(str(err)) from None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.input_type = self._values['input_type']
         self.analyzer = LiveAnalyzer(self.metrics_params, self.marker_config.max_gap,

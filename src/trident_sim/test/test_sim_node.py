@@ -315,13 +315,12 @@ def test_an_integer_for_a_double_in_the_yaml_is_accepted(processes, client, exec
      "expected double, got string 'often'"),
     ('    telemetry_rate: 5000.0\n', "parameter 'telemetry_rate' of sim_node in {path}: "
      '5000.0 outside [1.0, 1000.0]'),
-    ("    params_file: '/nonexistent/overlay.yaml'\n", 'sim_node: cannot read robot file '
-     '/nonexistent/overlay.yaml'),
+    ("    params_file: '/nonexistent/overlay.yaml'\n", 'cannot read robot file '
+     '/nonexistent/overlay.yaml: No such file or directory'),
 ])
 def test_a_bad_start_up_value_exits_with_one_line(processes, tmp_path, body, match):
     path = params_file(tmp_path, body)
     proc = processes.start('trident_sim', 'sim_node', '--ros-args', '--params-file', path)
     assert proc.wait(20.0) == 2
     lines = processes.output(proc).strip().splitlines()
-    assert lines == [f'sim_node: {match.format(path=path)}'] or (
-        len(lines) == 1 and lines[0].startswith(f'sim_node: {match.format(path=path)}')), lines
+    assert lines == [f'sim_node: {match.format(path=path)}'], lines

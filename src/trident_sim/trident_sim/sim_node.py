@@ -56,7 +56,7 @@ class SimNode(Node):
             self._params = self._robot_params({})
             marker_config = self._marker_config({})
         except (ParamError, ValueError) as err:  # e.g. a params_file that is not a robot file
-            raise ParameterError(f'{self.get_name()}: {err}') from None
+            raise ParameterError(str(err)) from None
         g = self.get_parameter
         start = start_state(tuple(g('start_head').value), g('start_theta1').value,
                             tuple(g('start_gamma').value))
