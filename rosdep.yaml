@@ -18,6 +18,10 @@ python3-mcap-ros2-support-pip:
   ubuntu:
     pip:
       packages: [mcap-ros2-support]
+python3-pyarrow-pip:
+  ubuntu:
+    pip:
+      packages: [pyarrow]
 python3-pytest-timeout:
   ubuntu:
     apt:

@@ -26,8 +26,14 @@
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <!-- Study results as Parquet (Ubuntu 24.04 has no python3-pyarrow: rosdep's pip key) -->
+  <exec_depend>python3-pyarrow-pip</exec_depend>
+  <!-- Optional: studies on a Dask cluster (sweep, optimize, uncertainty with the cluster option) -->
+  <exec_depend>python3-dask</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-psutil</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-pytest-rerunfailures</test_depend>
 
