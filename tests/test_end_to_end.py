@@ -88,12 +88,11 @@ def start_bringup(processes, tmp_path, *args):
     return proc
 
 
-def steer_and_check_the_bag(processes, tmp_path, proc, goal=(0.0, 0.14)) -> dict[str, list]:
+def steer_and_check_the_bag(processes, tmp_path, proc, goal=(0.0, 0.14),
+                            tolerance: tuple[str, ...] = ()) -> dict[str, list]:
     """Steer to ``goal`` [m], stop the bringup; check the bag holds every topic and the goal."""
-    # 0.03 m, not the 0.05 m default: several jumps. With one jump the live and offline
-    # durations of the first jump disagree (start of the first hold vs the pulse onset).
     steer = tool('trident_gait', 'steer', '--goal', *map(str, goal), '--timeout', '40',
-                 '--tolerance', '0.03')
+                 *tolerance)
     assert steer.returncode == 0, steer.stdout + steer.stderr
     assert 'steer: reached' in steer.stdout
     second = tool('trident_bringup', 'bringup', '--backend', 'sim')
@@ -113,7 +112,10 @@ def steer_and_check_the_bag(processes, tmp_path, proc, goal=(0.0, 0.14)) -> dict
 def test_sim_bringup_steers_to_the_goal_records_every_topic_and_replays_to_same_metrics(
         processes, tmp_path):
     proc = start_bringup(processes, tmp_path, '--backend', 'sim', '--real-time-factor', '2')
-    got = steer_and_check_the_bag(processes, tmp_path, proc)
+    # 0.03 m, not the 0.05 m default, for several jumps: with a single jump the live mocap
+    # node and the offline analysis disagree on the first jump's duration (start of the first
+    # hold vs the pulse onset), a discrepancy this test is not about
+    got = steer_and_check_the_bag(processes, tmp_path, proc, tolerance=('--tolerance', '0.03'))
     bag = tmp_path / 'bag'
     live = got[names.JUMP_METRICS]
     assert len(live) >= 1
