@@ -7,8 +7,6 @@ import subprocess
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 CITATION = re.compile(r'(?<![\w/.])((?:\.\./)*docs/[\w.-]+\.md)(?:#([a-z0-9-]+))?')
-# The wire-protocol document moves to docs/ with its own clean-up; until then it is left as is.
-PROTOCOL = 'src/trident_driver/docs/protocol.md'
 
 
 def tracked_text_files() -> list[pathlib.Path]:
@@ -38,7 +36,7 @@ def test_no_tracked_file_names_a_machine_path_or_an_outside_document():
     bad = []
     for path in tracked_text_files():
         rel = str(path.relative_to(ROOT))
-        if rel in (PROTOCOL, 'tests/test_docs.py'):
+        if rel == 'tests/test_docs.py':
             continue
         for n, line in enumerate(path.read_text(errors='replace').splitlines(), 1):
             if outside.search(line):

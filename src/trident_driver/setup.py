@@ -14,7 +14,6 @@ setup(
         ('share/' + package_name, ['package.xml']),
         (os.path.join('share', package_name, 'config'), glob('config/*')),
         (os.path.join('share', package_name, 'launch'), glob('launch/*.launch.py')),
-        (os.path.join('share', package_name, 'docs'), glob('docs/*')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -27,7 +26,6 @@ setup(
     entry_points={
         'console_scripts': [
             'driver_node = trident_driver.driver_node:main',
-            'teensy_emulator = trident_driver.emulator:main',
         ],
     },
 )

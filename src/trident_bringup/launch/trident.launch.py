@@ -9,20 +9,15 @@ from launch import LaunchContext, LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-from launch_ros.substitutions import ExecutableInPackage
 
 from trident_bringup.description import LAUNCH_ARGUMENTS, BringupOptions, NodeSpec, describe
+from trident_bringup.launcher import command_line
 
 
 def spec_action(spec: NodeSpec) -> Node | ExecuteProcess:
-    """Return the launch action that starts ``spec``.
-
-    A plain process (the emulator) is started as its executable itself, not through
-    ``ros2 run``: ros2run does not pass SIGTERM on, so its child would outlive the launch.
-    """
-    if not spec.is_ros_node:
-        return ExecuteProcess(cmd=[ExecutableInPackage(spec.executable, spec.package),
-                                   *spec.arguments], output='screen', name=spec.executable)
+    """Return the launch action that starts ``spec``."""
+    if not spec.is_ros_node:  # the emulator: its installed executable, no `ros2 run` shell
+        return ExecuteProcess(cmd=command_line(spec), output='screen', name=spec.executable)
     return Node(package=spec.package, executable=spec.executable, name=spec.name,
                 parameters=[*spec.param_files, dict(spec.parameters)],
                 arguments=list(spec.arguments), output='screen')

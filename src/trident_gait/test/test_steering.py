@@ -109,7 +109,9 @@ def test_overshoot_above_goal_finishes_with_the_reason():
 
 def test_vertical_pulses_alternate_sign_across_replans():
     gaits, model, table = setup()
-    session = SteerSession((0.0, 0.6), (0.0, 0.0), gaits, model, config=CONFIG)
+    # Eight vertical pulses: an odd count would end one pulse's lateral swing off the goal.
+    rise = table.lookup(90 * math.pi / 180, 1000 * math.pi / 180).dy
+    session = SteerSession((0.0, 8 * rise), (0.0, 0.0), gaits, model, config=CONFIG)
     pos, signs = (0.0, 0.0), []
     for i in range(20):
         decision = session.decide(pos, i)

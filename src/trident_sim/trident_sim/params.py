@@ -6,6 +6,8 @@ import math
 
 from trident_common.robot import Robot, RobotFileError, default_robot, load_robot
 
+JOINT_STOP_MODELS = ('spring_damper', 'none')
+
 
 class ParamError(ValueError):
     """A robot or pulse parameter is non-physical; the message names the parameter."""
@@ -56,6 +58,14 @@ class RobotParams:
     slip: float = _ROBOT.slip  # [m] slip down the wall at re-attachment
     joint_limit: float = _ROBOT.joint_limit  # [rad] +- hardware range
     k_t: float = _DEFAULT_MOTOR.k_t  # [N*m/A] joint-side torque constant
+    # Joint stops at +-joint_limit (docs/joint_stops_and_slip.md): 'spring_damper' or 'none'
+    # ('none' reproduces the model without stops bit for bit).
+    joint_stop: str = _ROBOT.joint_stop
+    stop_stiffness: float = _ROBOT.stop_stiffness  # [N*m/rad]
+    stop_damping: float = _ROBOT.stop_damping  # [N*m*s/rad]
+    # A re-attachment charges the slip only after a flight whose head rose more than this
+    # (the spines leave the carpet pile); 0 = every re-attachment.
+    slip_min_rise: float = _ROBOT.slip_min_rise  # [m]
 
     @classmethod
     def from_robot(cls, robot: Robot, motor: str | None = None) -> RobotParams:
@@ -71,11 +81,18 @@ class RobotParams:
                    omega_nl=preset.no_load_speed, tau_stall=preset.stall_torque,
                    kp=robot.kp, kd=robot.kd, v_eps=robot.drag.velocity_epsilon,
                    slip=robot.slip, joint_limit=robot.joint_limit,
-                   k_t=preset.torque_constant)
+                   k_t=preset.torque_constant, joint_stop=robot.joint_stop,
+                   stop_stiffness=robot.stop_stiffness, stop_damping=robot.stop_damping,
+                   slip_min_rise=robot.slip_min_rise)
 
     def __post_init__(self) -> None:
+        if self.joint_stop not in JOINT_STOP_MODELS:
+            raise ParamError(f'joint_stop = {self.joint_stop!r}: must be one of '
+                             f'{", ".join(JOINT_STOP_MODELS)}')
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == 'joint_stop':
+                continue
             if not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ParamError(f'{f.name} = {value!r}: must be a finite number')
         positive = ('L', 'm', 'k_isf', 'g', 'v_supply', 'v_motor', 'omega_nl', 'tau_stall',
@@ -83,13 +100,19 @@ class RobotParams:
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise ParamError(f'{name} = {getattr(self, name)!r}: must be > 0')
-        for name in ('c_x', 'c_y', 'kp', 'kd', 'slip'):
+        for name in ('c_x', 'c_y', 'kp', 'kd', 'slip', 'stop_stiffness', 'stop_damping',
+                     'slip_min_rise'):
             if getattr(self, name) < 0.0:
                 raise ParamError(f'{name} = {getattr(self, name)!r}: must be >= 0')
         if not 0.0 <= self.alpha < math.pi / 2:
             raise ParamError(f'alpha = {self.alpha!r} rad: wall tilt must be in [0, pi/2)')
         if self.joint_limit > math.pi:
             raise ParamError(f'joint_limit = {self.joint_limit!r} rad: must be <= pi')
+
+    @property
+    def stops(self) -> bool:
+        """Whether the joint stops act (``joint_stop`` is not 'none')."""
+        return self.joint_stop != 'none'
 
     @property
     def inertia(self) -> float:
@@ -149,5 +172,5 @@ def load_params(path: str | None = None, motor: str | None = None,
     except RobotFileError as err:
         raise ParamError(str(err)) from None
     params = RobotParams.from_robot(robot, motor)
-    return replace(params, **{k: float(v) if isinstance(v, int) else v
+    return replace(params, **{k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v
                               for k, v in overrides.items()})

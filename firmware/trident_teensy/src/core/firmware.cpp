@@ -12,7 +12,7 @@ using proto::MsgType;
 
 namespace {
 
-// No-load speed at the supply voltage, the host's pulse limit (protocol.md: 78.71 rad/s).
+// OMEGA_MAX (protocol.md 3): no-load speed at the supply voltage, binary32 0x429D6DBF.
 constexpr float kOmegaMax = robot::kNoLoadSpeed * robot::kSupplyVoltage / robot::kSpecVoltage;
 constexpr float kRestMax = 60.0f;  // [s]
 constexpr float kKpMax = 20.0f;    // [N*m/rad], protocol.md GAINS range
@@ -139,14 +139,17 @@ template <class M> bool parse(const proto::Packet &p, M *msg) {
 }
 
 void Firmware::handle(const proto::Packet &p) {
-  safety_.feed(ms_);  // any valid host packet feeds the watchdog
+  // Only packets the firmware accepts feed the watchdog (protocol.md 3, "Watchdog"): a
+  // HEARTBEAT or HELLO of the right length and matching version, or a command it ACKs. A
+  // stream of junk, NACKed or of firmware->host types, must not keep the motors enabled.
   switch (static_cast<MsgType>(p.type)) {
     case MsgType::kHello:
       handle_hello(p);
       return;
     case MsgType::kHeartbeat: {
       proto::Heartbeat hb;
-      if (!parse(p, &hb)) nack(p, ErrorCode::kBadLength);
+      if (!parse(p, &hb)) return nack(p, ErrorCode::kBadLength);
+      safety_.feed(ms_);
       return;  // never answered
     }
     case MsgType::kEnable:
@@ -187,7 +190,8 @@ void Firmware::handle_hello(const proto::Packet &p) {
   proto::Hello hello;
   if (!parse(p, &hello)) return nack(p, ErrorCode::kBadLength);
   proto::Version v;
-  v.firmware_build = TRIDENT_FW_BUILD;
+  v.protocol_version = protocol_version_;
+  v.firmware_build = build_;
   v.counts_per_rev = kCountsPerRev;
   v.joint_limit_lo = -ctrl_.joint_limit;
   v.joint_limit_hi = ctrl_.joint_limit;
@@ -196,20 +200,21 @@ void Firmware::handle_hello(const proto::Packet &p) {
   // A new session (or a refused one) starts from rest; gains and a latched ESTOP survive.
   safety_.disable();
   stop_pulse(AbortReason::kHello);
-  if (hello.protocol_version != proto::kProtocolVersion) {
+  if (hello.protocol_version != protocol_version_) {
     session_ = false;
     nack(p, ErrorCode::kVersionMismatch);
     log(LogLevel::kError, "HELLO speaks protocol %u, this firmware speaks %u: no session",
-        hello.protocol_version, proto::kProtocolVersion);
+        hello.protocol_version, protocol_version_);
     return;
   }
   session_ = true;
+  safety_.feed(ms_);
   rate_hz_ = kDefaultRateHz;
   telemetry_acc_ = 0;
   safety_.set_watchdog_ms(kDefaultWatchdogMs);
   last_fw_heartbeat_ms_ = ms_;
-  log(LogLevel::kInfo, "session open: protocol %u, build %lu", proto::kProtocolVersion,
-      static_cast<unsigned long>(TRIDENT_FW_BUILD));
+  log(LogLevel::kInfo, "session open: protocol %u, build %lu", protocol_version_,
+      static_cast<unsigned long>(build_));
 }
 
 void Firmware::handle_enable(const proto::Packet &p) {
@@ -292,8 +297,7 @@ void Firmware::report_trip(Trip trip) {
           static_cast<unsigned long>(safety_.watchdog_ms()));
       break;
     case Trip::kJointLimit: {
-      // The protocol has no JOINT_LIMIT abort reason: DISABLED, and this LOG says why.
-      stop_pulse(AbortReason::kDisabled);
+      stop_pulse(AbortReason::kJointLimit);
       const int j = worst_joint();
       char at[24];
       char lim[24];
@@ -304,7 +308,7 @@ void Firmware::report_trip(Trip trip) {
       break;
     }
     case Trip::kDriverFault:
-      stop_pulse(AbortReason::kDisabled);
+      stop_pulse(AbortReason::kDriverFault);
       log(LogLevel::kError, "motor driver fault (overcurrent or overtemperature): motors "
           "disabled");
       break;
@@ -346,6 +350,7 @@ template <class M> void Firmware::send(const M &msg) {
 }
 
 void Firmware::ack(const proto::Packet &p) {
+  safety_.feed(ms_);  // an accepted command
   proto::Ack a;
   a.acked_type = p.type;
   a.acked_seq = p.seq;

@@ -53,7 +53,7 @@ class Rig:
         self.diag += [s for s in msg.status if s.hardware_id == self.link]
 
     def start_emulator(self, *flags: str):
-        self.emulator = self.processes.start('trident_driver', 'teensy_emulator', '--link',
+        self.emulator = self.processes.start('trident_emulator', 'teensy_emulator', '--link',
                                              self.link, '--verbose', *flags)
         assert self.wait(lambda: os.path.islink(self.link), 15.0), \
             self.processes.output(self.emulator)
@@ -144,7 +144,7 @@ def test_enabled_driver_runs_pulses_and_joint_states_follow_the_command(rig):
     assert max(abs(e) for _, m in rig.joints[start:] for e in m.effort) > 0.01
     assert rig.motor[-1].enabled and 10.0 < rig.motor[-1].bus_voltage <= 11.0
     values = rig.wait_diag(lambda v: v['motors_enabled'] == 'True')
-    assert values['link_state'] == 'up' and values['firmware_version'] == 'protocol 1 build 1'
+    assert values['link_state'] == 'up' and values['firmware_version'] == 'protocol 2 build 1'
     assert 100.0 < float(values['telemetry_rate']) < 220.0  # 200 Hz set; the shared CI box lags
     assert values['crc_errors'] == '0' and values['sequence_gaps'] == '0'
     assert values['firmware_rx_errors'] == '0'  # every host frame reached the firmware intact
@@ -298,15 +298,15 @@ def test_ble_sized_fragments_lose_nothing_and_pulses_complete(rig):
 
 
 def test_version_mismatch_is_refused_with_a_clear_message(rig):
-    rig.start_emulator('--protocol-version', '2')
+    rig.start_emulator('--protocol-version', '1')
     rig.start_driver()
     values = rig.wait_diag(lambda v: v['link_state'] == 'version mismatch', 20.0)
     status = rig.diag[-1]
     assert status.level == DiagnosticStatus.ERROR
-    assert 'firmware speaks protocol version 2, this driver speaks 1' in status.message
+    assert 'firmware speaks protocol version 1, this driver speaks 2' in status.message
     assert values['firmware_version'] == 'unknown'
     response = rig.enable()
-    assert not response.success and 'protocol version 2' in response.message
+    assert not response.success and 'protocol version 1' in response.message
     assert rig.joints == []
     assert 'refusing the firmware' in rig.processes.output(rig.driver)
 
@@ -341,3 +341,136 @@ def test_gains_and_rate_are_validated_parameters_applied_to_the_firmware(rig):
     rig.wait_diag(lambda v: v['telemetry_rate_setpoint'] == '50.0')
     values = rig.wait_diag(lambda v: 40.0 < float(v['telemetry_rate']) < 60.0)
     assert values['link_state'] == 'up'
+
+
+def in_process_driver(rig, context):
+    """Return a driver_node in this process on the rig's link, spun by the rig's executor."""
+    from rclpy.parameter import Parameter
+
+    from trident_driver.driver_node import DriverNode
+
+    driver = DriverNode(context=context, parameter_overrides=[Parameter('port', value=rig.link)])
+    rig.executor.add_node(driver)
+    return driver
+
+
+def test_an_exception_in_packet_handling_is_reported_and_the_reader_goes_on(
+        rig, rclpy_context):
+    """A handler bug injected into the in-process driver costs one packet, not the reader."""
+    rig.start_emulator()
+    driver = in_process_driver(rig, rclpy_context)
+    receive = driver._session.receive
+    calls = []
+
+    def faulty(packet, now):
+        calls.append(packet)
+        if len(calls) == 300:
+            raise RuntimeError('injected handler bug')
+        return receive(packet, now)
+
+    driver._session.receive = faulty
+    try:
+        values = rig.wait_diag(lambda v: v['handler_errors'] == '1', 15.0)
+        assert 'injected handler bug' in values['last_handler_error']
+        bad = calls[299]
+        assert f'type 0x{bad.msg_type:02x} seq {bad.seq} payload {bad.payload.hex()}' in \
+            values['last_handler_error']
+        n = len(rig.joints)
+        assert rig.wait(lambda: len(rig.joints) > n + 50, 10.0), 'reader stopped'
+        assert rig.wait_diag(lambda v: v['link_state'] == 'up')['handler_errors'] == '1'
+    finally:
+        rig.executor.remove_node(driver)
+        driver.destroy_node()
+
+
+def test_joint_states_are_stamped_by_the_firmware_clock_through_bursty_delivery(rig):
+    """Frames arrive in bursts up to 8 ms apart; stamps keep the firmware's 1 ms spacing."""
+    rig.start_emulator('--burst-max', '0.008')
+    rig.start_driver('telemetry_rate:=1000.0')
+    rig.wait_joints()
+    rig.idle(1.0)  # the fit's first bins
+    start = len(rig.joints)
+    assert rig.wait(lambda: len(rig.joints) > start + 1500, 20.0), rig.logs()
+    window = rig.joints[start:start + 1500]
+    stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in window]
+    steps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
+    arrivals = [t for t, _ in window]
+    gaps = [b - a for a, b in zip(arrivals, arrivals[1:], strict=False)]
+    assert max(gaps) > 3e-3  # delivery really is bursty ...
+    # ... the stamps are not: each step is the firmware's 1 ms +- 50 us, or a whole number of
+    # them where this probe's executor fell behind and DDS (keep-last) replaced samples.
+    off = [s for s in steps if round(s / 1e-3) < 1 or abs(s - round(s / 1e-3) * 1e-3) > 50e-6]
+    assert not off, (len(off), off[:10], rig.logs())
+    assert sum(abs(s - 1e-3) <= 50e-6 for s in steps) > 0.5 * len(steps)
+    values = rig.wait_diag(lambda v: float(v['clock_jitter']) > 0.0)
+    assert values['clock_resets'] == '0'
+    assert abs(float(values['clock_drift_ppm'])) < 1000.0
+    assert float(values['clock_jitter']) > 1e-3  # arrivals off by milliseconds
+
+
+def test_a_starved_executor_does_not_let_the_firmware_watchdog_trip(rig, rclpy_context):
+    """Defect 8: the heartbeat must not depend on the executor (its timer is one sender)."""
+    rig.start_emulator()
+    driver = in_process_driver(rig, rclpy_context)
+    try:
+        rig.wait_joints()
+        response = rig.enable()
+        assert response.success, response.message
+        assert rig.wait(lambda: rig.motor and rig.motor[-1].enabled, 5.0)
+        time.sleep(1.0)  # the starvation under test: nothing spins the driver's executor
+        end = time.time()
+        n = len(rig.motor)  # what came before; the starvation's samples are still queued
+
+        def stamp(m):
+            return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+
+        assert rig.wait(lambda: stamp(rig.motor[-1]) > end + 0.3, 10.0)
+        assert len(rig.motor) - n > 200  # the starvation's samples and those after it
+        assert all(m.enabled for m in rig.motor[n:])  # the firmware kept the motors on
+        values = rig.wait_diag(lambda v: v['link_state'] == 'up')
+        assert float(values['heartbeat_max_gap']) < 0.25
+    finally:
+        rig.executor.remove_node(driver)
+        driver.destroy_node()
+
+
+def test_lifecycle_transitions_open_publish_disable_and_close(rig):
+    """configure opens the port, activate publishes, deactivate disables, cleanup closes."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+
+    rig.start_emulator()
+    rig.start_driver('autostart:=false')
+    get = rig.node.create_client(GetState, '/driver_node/get_state')
+    change = rig.node.create_client(ChangeState, '/driver_node/change_state')
+
+    def state() -> str:
+        return rig.call(get, GetState.Request()).current_state.label
+
+    def transition(t: int) -> None:
+        assert rig.call(change, ChangeState.Request(transition=Transition(id=t))).success
+
+    assert state() == 'unconfigured'
+    rig.idle(0.5)
+    assert rig.joints == [] and 'rx HELLO' not in rig.processes.output(rig.emulator)
+    transition(Transition.TRANSITION_CONFIGURE)  # opens the port: the handshake happens
+    assert state() == 'inactive'
+    rig.wait_diag(lambda v: v['link_state'] == 'up' and v['lifecycle'] != 'active')
+    assert rig.joints == []  # inactive: no telemetry published
+    assert not rig.enable().success  # and no commands taken
+    transition(Transition.TRANSITION_ACTIVATE)
+    rig.wait_joints()
+    response = rig.enable()
+    assert response.success, response.message
+    assert rig.wait(lambda: rig.motor and rig.motor[-1].enabled, 5.0)
+    transition(Transition.TRANSITION_DEACTIVATE)  # disables the motors on the wire
+    assert rig.wait(lambda: 'rx DISABLE' in rig.processes.output(rig.emulator), 5.0)
+    n = len(rig.joints)
+    rig.idle(0.3)
+    assert len(rig.joints) - n < 5  # publishing stopped (a few were in flight)
+    transition(Transition.TRANSITION_CLEANUP)  # closes the port
+    assert state() == 'unconfigured'
+    rig.wait_diag(lambda v: v['link_state'] == 'closed')
+    transition(Transition.TRANSITION_CONFIGURE)  # and it comes back
+    transition(Transition.TRANSITION_ACTIVATE)
+    rig.wait_joints()
