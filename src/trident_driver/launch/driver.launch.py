@@ -16,9 +16,14 @@ def generate_launch_description() -> LaunchDescription:
                           'driver.yaml')
     port = LaunchConfiguration('port')
     return LaunchDescription([
-        DeclareLaunchArgument('port', default_value='/dev/serial/by-id/*Teensy*'),
-        DeclareLaunchArgument('telemetry_rate', default_value='200.0'),
-        Node(package='trident_driver', executable='driver_node', output='screen',
+        DeclareLaunchArgument('port', default_value='/dev/serial/by-id/*Teensy*',
+                              description='serial port of the Teensy (path or glob, first '
+                              'sorted match)'),
+        DeclareLaunchArgument('telemetry_rate', default_value='200.0',
+                              description='firmware TELEMETRY rate [Hz], 1..1000; one '
+                              'JointState and MotorState per frame'),
+        Node(package='trident_driver', executable='driver_node', name='driver_node',
+             output='screen',
              parameters=[config, {'port': port,
                                   'telemetry_rate': LaunchConfiguration('telemetry_rate')}]),
     ])

@@ -318,8 +318,8 @@ def test_gains_and_rate_are_validated_parameters_applied_to_the_firmware(rig):
     rig.start_emulator()
     rig.start_driver()
     rig.wait_joints()
-    describe = rig.node.create_client(DescribeParameters, '/trident_driver/describe_parameters')
-    setter = rig.node.create_client(SetParameters, '/trident_driver/set_parameters')
+    describe = rig.node.create_client(DescribeParameters, '/driver_node/describe_parameters')
+    setter = rig.node.create_client(SetParameters, '/driver_node/set_parameters')
     (kp,) = rig.call(describe, DescribeParameters.Request(names=['kp'])).descriptors
     assert 'N*m/rad' in kp.description
     assert (kp.floating_point_range[0].from_value, kp.floating_point_range[0].to_value) == \
@@ -441,8 +441,8 @@ def test_lifecycle_transitions_open_publish_disable_and_close(rig):
 
     rig.start_emulator()
     rig.start_driver('autostart:=false')
-    get = rig.node.create_client(GetState, '/trident_driver/get_state')
-    change = rig.node.create_client(ChangeState, '/trident_driver/change_state')
+    get = rig.node.create_client(GetState, '/driver_node/get_state')
+    change = rig.node.create_client(ChangeState, '/driver_node/change_state')
 
     def state() -> str:
         return rig.call(get, GetState.Request()).current_state.label

@@ -16,7 +16,7 @@ from trident_sim.studies.space import DEG  # noqa: F401 (re-exported for the stu
 def add_robot_flags(parser: argparse.ArgumentParser) -> None:
     """Add --params, --motor, --kp, --kd, --slip and --no-drag."""
     parser.add_argument('--params', default=None,
-                        help='robot YAML file (default: the packaged robot.yaml)')
+                        help='robot-file overlay merged onto trident_description robot.yaml')
     parser.add_argument('--motor', default='75:1', choices=sorted(MOTOR_PRESETS),
                         help='motor preset (default 75:1)')
     parser.add_argument('--kp', type=float, default=None, help='PD gain [N*m/rad]')

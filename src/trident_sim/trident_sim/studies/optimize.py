@@ -198,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="start from the paper's design vector or the best of a coarse grid")
     ap.add_argument('--max-evals', type=int, default=300, help='jumps per motor (default 300)')
     ap.add_argument('--rtol', type=float, default=1e-6, help='integration tolerance')
-    ap.add_argument('--params', default=None, help='robot YAML (default: packaged)')
+    ap.add_argument('--params', default=None, help='robot-file overlay (default: none)')
     ap.add_argument('--restarts', type=int, default=1,
                     help='searches per motor, run in parallel (default 1: the start only)')
     ap.add_argument('--seed', type=int, default=1, help='seed of the restart points')
