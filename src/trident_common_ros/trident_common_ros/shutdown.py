@@ -7,7 +7,7 @@ import signal
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -35,25 +35,46 @@ def init_keeping_context(args: list[str] | None = None) -> None:
     stop_with_parent(signal.SIGTERM)
 
 
-def spin_node(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
+SIGNAL_POLL = 0.1  # [s]
+
+
+def spin_node(make_node: Callable[[], Node], args: list[str] | None = None,
+              executor: Callable[[], Executor] = SingleThreadedExecutor,
+              before_destroy: Callable[[Node, Executor], None] | None = None) -> int:
     """Build the node, spin it until SIGINT or SIGTERM, destroy it, shut rclpy down; return 0.
 
     The node is built inside the guarded block, so a signal during construction also ends
     without a traceback; ``destroy_node`` runs with the context still valid (see
     :func:`init_keeping_context`). A :class:`ParameterError` from the node's constructor is
     printed as one line and the return value is 2.
+
+    :param executor: makes the executor (a node with only plain callbacks, such as mocap_node,
+        is cheaper on ``rclpy.experimental.EventsExecutor``)
+    :param before_destroy: called after the signal with the node and its executor, to finish
+        what is in flight (gait_node ends its goals and delivers their results); a second
+        signal meanwhile cuts it short
     """
     init_keeping_context(args)
     node = None
+    spinner = executor()
     try:
         node = make_node()
-        rclpy.spin(node)
+        spinner.add_node(node)
+        # spin_once with a timeout, not spin(): the events executor's spin() stays in C++ and
+        # Python's signal handler would never run; this way a signal is seen within 0.1 s.
+        while rclpy.ok(context=node.context):
+            spinner.spin_once(timeout_sec=SIGNAL_POLL)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        if node is not None and before_destroy is not None:
+            try:
+                before_destroy(node, spinner)
+            except (KeyboardInterrupt, ExternalShutdownException):
+                pass
     except ParameterError as err:  # a bad start-up value: one line, no traceback
         print(f'{pathlib.Path(sys.argv[0]).name}: {err}', file=sys.stderr, flush=True)
         return 2
     finally:
+        spinner.shutdown(timeout_sec=0.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

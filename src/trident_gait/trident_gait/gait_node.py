@@ -22,12 +22,11 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
@@ -36,7 +35,7 @@ from trident_common import names
 from trident_common.pulse import JOINT_LIMIT, PulseError, PulseLimits
 from trident_common_ros import qos
 from trident_common_ros.convert import pulse_to_msg
-from trident_common_ros.shutdown import init_keeping_context
+from trident_common_ros.shutdown import spin_node
 from trident_gait.displacement import (
     Displacement,
     DisplacementModel,
@@ -56,7 +55,14 @@ from trident_gait.regimes import (
 from trident_gait.runner import GaitJob, Outcome, PulseEnd, Runner, SteerJob, Timing
 from trident_gait.steering import STEER_REGIMES, Gaits, SteerSession
 from trident_msgs.action import Steer
-from trident_msgs.msg import GaitPulse, GaitState, JumpMetrics, MotorState, PulseStatus
+from trident_msgs.msg import (
+    GaitPulse,
+    GaitState,
+    JumpMetrics,
+    MotorState,
+    PulseStatus,
+    SteerPlan,
+)
 from trident_msgs.srv import SetGait
 
 OMEGA_MAX = PulseLimits().omega_max  # [rad/s], motor no-load speed at the supply voltage
@@ -150,6 +156,7 @@ class GaitNode(Node):
 
         self.pulse_pub = self.create_publisher(GaitPulse, names.GAIT_PULSE, qos.COMMAND)
         self.state_pub = self.create_publisher(GaitState, names.GAIT_STATE, qos.EVENTS)
+        self.plan_pub = self.create_publisher(SteerPlan, names.STEER_PLAN, qos.EVENTS)
         self.create_subscription(PulseStatus, names.PULSE_STATUS, self._on_status, qos.COMMAND)
         # Every head pose is kept (by stamp), so a burst that arrives late still measures the
         # pulse it belongs to.
@@ -338,8 +345,25 @@ class GaitNode(Node):
     def _maybe_feedback(self, job: SteerJob, handle: ServerGoalHandle) -> None:
         seen = (len(job.jumps) + job.pulses_sent, job.waiting)
         if self._feedback_seen.get(job) != seen and job.running:
+            if self._feedback_seen.get(job, (None,))[0] != seen[0]:
+                self._publish_plan(job, handle.request)  # a pulse went out: a new plan
             self._feedback_seen[job] = seen
             handle.publish_feedback(self._feedback(job))
+
+    def _publish_plan(self, job: SteerJob | None, goal: Steer.Goal) -> None:
+        """Publish the goal being followed and its plan; inactive once ``job`` is None."""
+        msg = SteerPlan(active=job is not None)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = names.FRAME_WALL
+        if job is not None and job.session is not None:
+            msg.target = PointMsg(x=goal.target.x, y=goal.target.y, z=0.0)
+            msg.tolerance = job.session.config.tolerance
+            msg.obstacles = list(goal.obstacles)
+            plan = job.session.plan
+            for seg in plan.segments if plan is not None else ():
+                msg.waypoints.append(PointMsg(x=seg.end[0], y=seg.end[1], z=0.0))
+                msg.segments.append(seg.label)
+        self.plan_pub.publish(msg)
 
     def _publish_state(self, steady: float) -> None:
         self._last_state = steady
@@ -449,6 +473,7 @@ class GaitNode(Node):
             self._goals.pop(job, None)
             self._feedback_seen.pop(job, None)
         goal_handle.publish_feedback(self._feedback(job))
+        self._publish_plan(None, goal)
         result = self._result(goal, job, started, job.message)
         if job.outcome is Outcome.REACHED:
             goal_handle.succeed()
@@ -475,7 +500,7 @@ class GaitNode(Node):
         result.elapsed = self._steady.now().nanoseconds * 1e-9 - started
         return result
 
-    def shut_down(self, executor: SingleThreadedExecutor) -> None:
+    def shut_down(self, executor: Executor) -> None:
         """End the running job with no further pulse and let its goal report that it ended."""
         self.runner.abandon(Outcome.CANCELED, 'canceled: the gait node is shutting down')
         deadline = time.monotonic() + SHUTDOWN_WAIT
@@ -493,23 +518,9 @@ def _seconds(stamp: object) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the gait node until Ctrl-C or SIGTERM (a running goal is ended first)."""
-    init_keeping_context(args)
-    node = GaitNode()
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        try:
-            node.shut_down(executor)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass  # a second Ctrl-C: go now
-    finally:
-        executor.shutdown(timeout_sec=0.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return spin_node(GaitNode, args, before_destroy=GaitNode.shut_down)
 
 
 if __name__ == '__main__':

@@ -18,6 +18,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -343,4 +344,7 @@ class MocapNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the mocap node until Ctrl-C / SIGTERM."""
-    return spin_node(MocapNode, args)
+    # Only plain callbacks, 100 Hz markers and 400 Hz telemetry: rclpy's events executor takes
+    # about half the CPU of the stock one here, which a loaded or stalled mocap node needs to
+    # keep up (bench/bench_steer_robustness.py, mocap_node stalled 0.7 s a second).
+    return spin_node(MocapNode, args, executor=EventsExecutor)
