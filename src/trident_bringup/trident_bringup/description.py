@@ -228,10 +228,10 @@ def describe(options: BringupOptions) -> list[NodeSpec]:
                                   'telemetry_rate': options.telemetry_rate}))
     # robot_description and the chain's TF (the launch-only view uses robot_state_publisher
     # where installed; the bringup runs the same executables everywhere), and the markers
-    specs.append(NodeSpec('trident_description', 'state_publisher', 'state_publisher',
-                          parameters={**common, **framed}))
-    specs.append(NodeSpec('trident_description', 'visualizer', 'visualizer',
-                          parameters={**common, **framed}))
+    for exe in ('state_publisher', 'visualizer'):
+        specs.append(NodeSpec('trident_description', exe, exe,
+                              (share_file('trident_description', 'config', f'{exe}.yaml'),
+                               config), {**common, **framed}))
     specs.append(NodeSpec('trident_mocap', 'mocap_node', 'mocap_node',
                           (share_file('trident_mocap', 'config', 'mocap.yaml'), config),
                           {**common, **framed}))
