@@ -5,6 +5,7 @@ from collections.abc import Callable
 import pathlib
 import signal
 import sys
+import threading
 
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
@@ -51,25 +52,28 @@ def spin_node(make_node: Callable[[], Node], args: list[str] | None = None,
     :param executor: makes the executor (a node with only plain callbacks, such as mocap_node,
         is cheaper on ``rclpy.experimental.EventsExecutor``)
     :param before_destroy: called after the signal with the node and its executor, to finish
-        what is in flight (gait_node ends its goals and delivers their results); a second
-        signal meanwhile cuts it short
+        what is in flight (gait_node ends its goals and delivers their results); it must be
+        bounded in time
     """
     init_keeping_context(args)
+    # From here a signal only asks to stop: raised inside a callback (or inside rclpy taking a
+    # message) a KeyboardInterrupt can leave it half done, or come out as a RuntimeError.
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda _signum, _frame: stop.set())
     node = None
     spinner = executor()
     try:
         node = make_node()
         spinner.add_node(node)
         # spin_once with a timeout, not spin(): the events executor's spin() stays in C++ and
-        # Python's signal handler would never run; this way a signal is seen within 0.1 s.
-        while rclpy.ok(context=node.context):
+        # would never return to look at the flag; this way a signal is seen within 0.1 s.
+        while not stop.is_set() and rclpy.ok(context=node.context):
             spinner.spin_once(timeout_sec=SIGNAL_POLL)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        if node is not None and before_destroy is not None:
-            try:
-                before_destroy(node, spinner)
-            except (KeyboardInterrupt, ExternalShutdownException):
-                pass
+        if before_destroy is not None:
+            before_destroy(node, spinner)
+    except ExternalShutdownException:
+        pass
     except ParameterError as err:  # a bad start-up value: one line, no traceback
         print(f'{pathlib.Path(sys.argv[0]).name}: {err}', file=sys.stderr, flush=True)
         return 2
