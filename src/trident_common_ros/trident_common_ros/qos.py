@@ -10,6 +10,18 @@ TELEMETRY = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 
+# What a live consumer of telemetry subscribes with (mocap_node's inputs, gait_node's head pose,
+# the description nodes): best effort, like rclpy's qos_profile_sensor_data, against the
+# publishers' reliable TELEMETRY (the recorder takes that and loses nothing). A reliable reader
+# that misses samples (its process stalled and its shared-memory port overflowed) delivers
+# nothing newer until the writer's next heartbeat repairs the gap, up to 3 s later in Fast DDS;
+# for control, a newer sample beats a complete history. The depth bounds how far behind a
+# starved reader can fall (1 s of a 200 Hz stream; 2 s of Vicon at 100 Hz): beyond it the
+# oldest samples go, and mocap_node flags the gap in its live jump metrics.
+LIVE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+                  reliability=ReliabilityPolicy.BEST_EFFORT,
+                  durability=DurabilityPolicy.VOLATILE)
+
 # Commands and their status: reliable, every message matters.
 COMMAND = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                      reliability=ReliabilityPolicy.RELIABLE,

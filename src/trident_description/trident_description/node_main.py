@@ -3,27 +3,22 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-REFUSED_EXIT = 2  # exit code of a node that refused its configuration
+from trident_common_ros.parameters import ParameterError
+from trident_common_ros.shutdown import spin_node
 
 
-def run(factory: Callable[[], Node], name: str, refused: tuple[type[Exception], ...],
-        args: list[str] | None = None) -> None:
-    """Create the node (a ``refused`` error is logged, exit 2) and spin it until Ctrl-C."""
-    rclpy.init(args=args)
-    try:
-        node = factory()
-    except refused as exc:
-        rclpy.logging.get_logger(name).fatal(f'refusing to start: {exc}')
-        rclpy.try_shutdown()
-        raise SystemExit(REFUSED_EXIT) from None
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+def run(factory: Callable[[], Node], refused: tuple[type[Exception], ...],
+        args: list[str] | None = None) -> int:
+    """Spin the node with the project's one shutdown pattern; a ``refused`` error exits 2.
+
+    A ``refused`` error from the constructor (a bad robot file, frame prefix) is printed as one
+    line naming the problem, as a wrong-typed parameter is.
+    """
+    def make() -> Node:
+        try:
+            return factory()
+        except refused as exc:
+            raise ParameterError(f'refusing to start: {exc}') from None
+    return spin_node(make, args)

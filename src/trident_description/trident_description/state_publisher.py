@@ -111,6 +111,6 @@ class StatePublisher(Node):
         self._last_stamp = stamp
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the state publisher; refuse a bad description at start-up (exit 2)."""
-    run(StatePublisher, 'state_publisher', (DescriptionError,), args)
+    return run(StatePublisher, (DescriptionError,), args)

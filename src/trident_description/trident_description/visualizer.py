@@ -112,6 +112,6 @@ class Visualizer(Node):
         self._pub.publish(MarkerArray(markers=[*gone, *(marker_msg(s, stamp) for s in specs)]))
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the visualizer; refuse a bad frame_prefix at start-up (exit 2)."""
-    run(Visualizer, 'visualizer', (FramePrefixError,), args)
+    return run(Visualizer, (FramePrefixError,), args)

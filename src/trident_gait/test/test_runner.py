@@ -43,8 +43,9 @@ class World:
     """
 
     def __init__(self, r: Runner, steps, lag=0.0, burst=0.0, shuffle=False, duration=0.5,
-                 gap=None) -> None:
+                 gap=None, rtf=1.0) -> None:
         self.r, self.steps, self.lag, self.burst = r, list(steps), lag, burst
+        self.rtf = rtf  # backend seconds per real second: steady time is now / rtf
         self.shuffle = shuffle
         self.duration, self.gap = duration, gap
         self.head = (0.0, 0.3)
@@ -80,7 +81,7 @@ class World:
         if self.shuffle:
             self.rng.shuffle(due)
         for t, x, y in due:
-            self.r.add_pose(t, x, y, now)
+            self.r.add_pose(t, x, y, now, now / self.rtf)
 
     def run(self, job, until: float, backend=lambda now: None) -> None:
         r = self.r
@@ -94,7 +95,7 @@ class World:
                 if now >= t and backend(now) is None:
                     r.on_pulse_end(pid, PulseEnd.DONE, '', t)
                     del done_at[pid]
-            pulse = r.poll(now, backend(now), now)
+            pulse = r.poll(now, backend(now), now / self.rtf)
             self.reasons.append(job.waiting)
             if pulse is not None:
                 k = len(self.sent)
@@ -172,6 +173,26 @@ def test_mocap_stale_beyond_the_grace_period_aborts_and_names_it():
     assert job.message.startswith('mocap stale: no new head pose on /trident/head_pose for 3.')
     assert 'mocap_grace = 3.0 s' in job.message
     assert len(world.sent) == 1  # no pulse went out blind
+
+
+def test_a_sim_faster_than_real_time_gets_the_grace_period_in_real_time_too():
+    """At real_time_factor 5 a 1.2 s mocap stall is 6 s of sim time, twice the 3 s grace.
+
+    The goal must wait it out (the grace counts in both clocks), and a stream that stops for good
+    still aborts once 3 s of real time (15 s of sim time) have passed without a new pose.
+    """
+    r = runner()
+    world = World(r, [(0.0, 0.07)] * 4, gap=(T0 + 0.3, T0 + 6.3), rtf=5.0)
+    job = steer_job(r, goal=(0.0, 0.3 + 0.28))
+    world.run(job, until=40.0)
+    assert job.outcome is Outcome.REACHED, job.message
+    r = runner()
+    world = World(r, [(0.0, 0.07)] * 4, gap=(T0 + 0.3, 1000.0), rtf=5.0)
+    job = steer_job(r, goal=(0.0, 0.3 + 0.28))
+    world.run(job, until=40.0)
+    assert job.outcome is Outcome.FAILED
+    assert 'no new head pose on /trident/head_pose for 3.0 s' in job.message, job.message
+    assert len(world.sent) == 1
 
 
 def test_late_poses_that_keep_coming_are_waited_for_past_the_grace_period():

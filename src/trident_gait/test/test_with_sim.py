@@ -162,7 +162,7 @@ def test_steer_cli_goes_around_an_obstacle_and_ends_inside_tolerance(robot):
     assert out.count('distance ') >= pulses > 5
     a, b, c, d = obstacle
     assert not any(a <= x <= c and b <= y <= d for x, y in heads), 'head entered the obstacle'
-    plan = next(s.segment for s in robot.states if s.mode == 'steer')
+    plan = next(s.segment for s in robot.states if s.mode == 'steer' and s.segment)
     assert plan.count('>') == 2 and 'vertical' in plan.split(' > ')[1], plan
 
 

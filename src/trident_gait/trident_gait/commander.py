@@ -67,7 +67,7 @@ class TridentCommander:
         self._set_gait = self.node.create_client(SetGait, names.SET_GAIT)
         self._enable = self.node.create_client(SetBool, names.ENABLE)
         self._pose: PoseStamped | None = None
-        self.node.create_subscription(PoseStamped, names.HEAD_POSE, self._on_pose, qos.TELEMETRY)
+        self.node.create_subscription(PoseStamped, names.HEAD_POSE, self._on_pose, qos.LIVE)
         self._goal: ClientGoalHandle | None = None
         self._result: Future | None = None
         self._feedback: Steer.Feedback | None = None

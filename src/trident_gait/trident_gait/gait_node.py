@@ -110,7 +110,8 @@ PARAMETERS: dict[str, tuple[object, ParameterDescriptor]] = {
     'wall_y_max': (3.0, _float(-100.0, 100.0, 'wall bounds, top [m]')),
     'mocap_timeout': (0.5, _float(0.01, 60.0, 'a head pose older than this (stamp against the '
                                               'backend clock) is stale: steering waits [s]')),
-    'mocap_grace': (5.0, _float(0.0, 600.0, 'stale mocap this long aborts a steer goal [s]')),
+    'mocap_grace': (5.0, _float(0.0, 600.0, 'no new head pose for this long, in the backend '
+                                            'clock and in real time, aborts a steer goal [s]')),
     'backend_timeout': (0.5, _float(0.01, 60.0, 'no motor state for this long: the backend is '
                                                 'silent and pulses wait [s]')),
     'backend_grace': (5.0, _float(0.0, 600.0, 'a silent backend this long aborts the job [s]')),
@@ -160,10 +161,10 @@ class GaitNode(Node):
         self.create_subscription(PulseStatus, names.PULSE_STATUS, self._on_status, qos.COMMAND)
         # Every head pose is kept (by stamp), so a burst that arrives late still measures the
         # pulse it belongs to.
-        self.create_subscription(PoseStamped, names.HEAD_POSE, self._on_pose, qos.TELEMETRY)
+        self.create_subscription(PoseStamped, names.HEAD_POSE, self._on_pose, qos.LIVE)
         # Only the newest motor state matters: depth 1, so a busy node skips a 200-1000 Hz
         # backlog instead of acting on an old 'disabled'.
-        latest = copy.copy(qos.TELEMETRY)
+        latest = copy.copy(qos.LIVE)
         latest.depth = 1
         self.create_subscription(MotorState, names.MOTOR_STATE, self._on_motor, latest)
         self.create_subscription(JumpMetrics, names.JUMP_METRICS, self._on_metrics, qos.EVENTS)
@@ -250,7 +251,7 @@ class GaitNode(Node):
             return
         stamp = _seconds(msg.header.stamp)
         if not self.runner.add_pose(stamp, msg.pose.position.x, msg.pose.position.y,
-                                    self._now()):
+                                    self._now(), self._steady.now().nanoseconds * 1e-9):
             self.get_logger().warning('non-finite head pose ignored', throttle_duration_sec=5.0)
             return
         if self._pose is None or stamp >= _seconds(self._pose.header.stamp):

@@ -68,6 +68,7 @@ class Job:
         self.done = threading.Event()
         self.waiting = ''  # why no pulse is going out now, for feedback ('' = not waiting)
         self.wait_since: float | None = None  # [s] backend clock
+        self.wait_since_steady: float | None = None  # [s] monotonic, the same moment
         self._stop: tuple[Outcome, str] | None = None
         self._on_done: list[Callable[[Job], None]] = []
 
@@ -219,7 +220,7 @@ class Timing:
     timeout_margin: float = 1.0  # ... after it was sent has timed out
     settle: float = 0.05  # after DONE, the head pose counts as the pulse's end from here on
     mocap_timeout: float = 0.5  # a head pose older than this is stale (data age)
-    mocap_grace: float = 5.0  # stale mocap this long aborts a steer goal
+    mocap_grace: float = 5.0  # no new pose this long, in both clocks, aborts a steer goal
     backend_grace: float = 5.0  # a backend silent this long (steady clock) aborts the job
 
     def __post_init__(self) -> None:
@@ -243,6 +244,7 @@ class Flight:
     start_after: float = -math.inf  # a start pose older than this may predate the last landing
     start: StampedPoint | None = None  # the head at rest before the pulse
     ended: float | None = None  # stamp of its DONE
+    ended_steady: float | None = None  # [s] monotonic, when the runner first saw it DONE
     ceiling: float = math.inf  # the next pulse's send time: the head moves again after it
 
 
@@ -271,6 +273,8 @@ class Runner:
         self.last_jump: Jump | None = None
         self.last_end = -math.inf  # stamp of the last DONE
         self.pose_progress = -math.inf  # when (backend clock) the newest-stamped pose came in
+        self.pose_progress_steady = -math.inf  # the same, in monotonic time
+        self._steady = -math.inf  # monotonic time of the current poll
         self.next_id = first_id
         self.jumps_total = 0
         self._silent_since: float | None = None
@@ -300,11 +304,12 @@ class Runner:
         """Return True while a pulse is in flight."""
         return self.in_flight is not None
 
-    def add_pose(self, t: float, x: float, y: float, now: float | None = None) -> bool:
+    def add_pose(self, t: float, x: float, y: float, now: float | None = None,
+                 steady: float | None = None) -> bool:
         """Record a head position [m] stamped ``t`` [s], arriving at ``now``; False if non-finite.
 
-        A pose newer than any before marks the mocap pipeline as alive at ``now`` (backend clock),
-        however late its data is.
+        A pose newer than any before marks the mocap pipeline as alive at ``now`` (backend clock)
+        and ``steady`` (monotonic), however late its data is.
         """
         with self.lock:
             newest = self.poses.newest
@@ -312,6 +317,7 @@ class Runner:
                 return False
             if newest is None or t > newest.t:
                 self.pose_progress = t if now is None else now
+                self.pose_progress_steady = self.pose_progress if steady is None else steady
             return True
 
     def on_pulse_end(self, pulse_id: int, end: PulseEnd, reason: str, stamp: float) -> bool:
@@ -355,8 +361,9 @@ class Runner:
         :return: the pulse to publish, None when there is nothing to send
         """
         with self.lock:
+            self._steady = now if steady is None else steady
             self._measure(now)
-            if self._backend_silent(backend_problem, now if steady is None else steady):
+            if self._backend_silent(backend_problem, self._steady):
                 return None
             flight = self.in_flight
             if flight is not None:
@@ -400,11 +407,12 @@ class Runner:
         """Return a pose stamped after the last pulse settled, or note why the job waits."""
         t = self.timing
         if job.wait_since is None:
-            job.wait_since = now
+            job.wait_since, job.wait_since_steady = now, self._steady
         ready_after = max(self.last_end + t.settle, job.wait_since - t.mocap_timeout)
         newest = self.poses.newest
         if newest is not None and newest.t >= ready_after and not self.unmeasured:
-            job.wait_since, job.waiting = None, ''
+            job.wait_since = job.wait_since_steady = None
+            job.waiting = ''
             return newest
         age = self.poses.age(now)
         job.waiting = ('waiting for mocap: ' + (f'last pose {age:.1f} s old' if math.isfinite(age)
@@ -414,7 +422,7 @@ class Runner:
                             'publishing /clock, run every node with use_sim_time)')
         # Late data is waited for as long as it keeps coming (a loaded mocap node, a sim faster
         # than real time); only a stream that has stopped (Vicon lost the head) ends the goal.
-        silent = now - max(job.wait_since, self.pose_progress)
+        silent = self._pose_silence(now, job.wait_since, job.wait_since_steady)
         if silent > t.mocap_grace:
             pose = names.absolute(names.HEAD_POSE)
             job.finish(Outcome.FAILED, f'mocap stale: no new head pose on {pose} for '
@@ -422,6 +430,19 @@ class Runner:
                                              if math.isfinite(age) else '')
                        + f', longer than the grace period mocap_grace = {t.mocap_grace:.1f} s')
         return None
+
+    def _pose_silence(self, now: float, since: float, since_steady: float | None) -> float:
+        """Return how long [s] no newer pose has come in since ``since``, in the shorter clock.
+
+        The stream must be silent for the grace period in the backend's clock *and* in real time
+        before a goal gives up: a sim at real_time_factor 5 runs 5 s in 1 s of wall time, too
+        short for a loaded or stalled mocap process to catch up, and a sim slower than real time
+        must not have its own dropouts cut short either.
+        """
+        backend = now - max(since, self.pose_progress)
+        if since_steady is None:
+            return backend
+        return min(backend, self._steady - max(since_steady, self.pose_progress_steady))
 
     def _backend_silent(self, problem: str | None, steady: float) -> bool:
         """Pause while the backend is silent; past ``backend_grace`` the job fails."""
@@ -452,7 +473,9 @@ class Runner:
         for flight in list(self.unmeasured):
             assert flight.ended is not None
             # as for a waiting goal: late poses are waited for, a stopped stream is not
-            expired = now - max(flight.ended, self.pose_progress) > t.mocap_grace
+            if flight.ended_steady is None:
+                flight.ended_steady = self._steady
+            expired = self._pose_silence(now, flight.ended, flight.ended_steady) > t.mocap_grace
             end = self.poses.at_or_after(flight.ended + t.settle)
             if end is not None and end.t > flight.ceiling:
                 end = None  # the next pulse had started: not the head at rest
