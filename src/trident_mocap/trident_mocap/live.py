@@ -57,6 +57,7 @@ class LiveAnalyzer:
         self.last_apex_frame: int | None = None
         self.last_attach: float | None = None
         self.track: HeadTrack | None = None
+        self._fresh = False  # head samples came in since the last detection
 
     def add_head(self, frames: np.ndarray, times: np.ndarray, xy: np.ndarray,
                  heading: np.ndarray) -> None:
@@ -69,6 +70,7 @@ class LiveAnalyzer:
         frames = np.asarray(frames, dtype=np.int64)
         if not len(frames):
             return
+        self._fresh = True
         ref = frames[0] if self.last_frame is None else self.last_frame
         jumps = np.flatnonzero(np.abs(np.diff(np.concatenate([[ref], frames]))) > RESTART_FRAMES)
         if len(jumps):
@@ -111,6 +113,9 @@ class LiveAnalyzer:
         if not cols or len(cols[0]) < self.params.hold_frames + 2:
             self._trim_telemetry_to(self.keep_time)  # no mocap: do not hoard telemetry
             return []
+        if not self._fresh:
+            return []  # a jump ends in the head track: nothing new there, nothing to find
+        self._fresh = False
         frames, t, x, y, heading = cols
         self.track = build_track(frames.astype(np.int64), t, np.stack([x, y], axis=1), heading,
                                  self.max_gap)
