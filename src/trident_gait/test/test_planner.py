@@ -153,3 +153,29 @@ def test_a_head_level_with_the_goal_but_beside_it_still_goes_sideways():
     plan = plan_path((-0.15, 0.10), (0.0, 0.10), steps, config=cfg)
     assert plan.segments and plan.first.regime is Regime.LATERAL_RIGHT
     assert plan.error <= cfg.tolerance
+
+
+def test_a_vertical_pulse_waits_when_the_lateral_pulses_after_it_could_carry_the_head_past():
+    """Goal 90 mm above and 0.15 m right of the head, tolerance 30 mm: the ceiling is +120 mm.
+
+    The vertical gait is running, so "vertical x1 > lateral_right x4" wins ties: it ends at
+    +70 + 12 + 3 * 2 = +88 mm, and the vertical pulse's own 2-sigma top is +70 + 2 * 5 = +80 mm.
+    With certain lateral pulses it is chosen. If they spread 15 mm each, the plan's 2-sigma top
+    is +88 + 2 * sqrt(5^2 + 4 * 15^2) = +148.8 mm, above the ceiling, and nothing could take it
+    back after the last vertical pulse: the lateral pulses go first instead.
+    """
+    def steps(lateral: float) -> Steps:
+        return Steps(
+            left=Stride(Displacement(-0.038, 0.012), Displacement(-0.038, 0.002), lateral),
+            right=Stride(Displacement(0.038, 0.012), Displacement(0.038, 0.002), lateral),
+            vertical=_near_goal_steps(0.005).vertical)
+    cfg = PlannerConfig(tolerance=0.03, overshoot_sigmas=2.0)
+    certain = plan_path((0.0, 0.0), (0.15, 0.09), steps(0.0), config=cfg,
+                        current=Regime.VERTICAL)
+    assert [s.label for s in certain.segments] == ['vertical x1', 'lateral_right x4']
+    assert certain.overshoot_blocked == 0
+    spread = plan_path((0.0, 0.0), (0.15, 0.09), steps(0.015), config=cfg,
+                       current=Regime.VERTICAL)
+    assert [s.label for s in spread.segments] == ['lateral_right x4', 'vertical x1']
+    assert spread.overshoot_blocked > 0
+    assert spread.end == pytest.approx(certain.end)  # the same place, the safe order

@@ -287,6 +287,23 @@ def _next_peak(segments: Sequence[Segment], steps: Steps, sigmas: float) -> floa
     return seg.start[1] + dy + sigmas * stride.sigma
 
 
+def _plan_peak(segments: Sequence[Segment], steps: Steps, sigmas: float) -> float:
+    """Return the highest head y [m] a plan may end at when its next pulse is its last vertical.
+
+    Lateral pulses rise too, and once the last vertical pulse has gone nothing can take back
+    what they add: the spread of that pulse and of every lateral one after it adds up
+    (independent pulses: variances add). While more vertical pulses follow, a high lateral
+    result is absorbed by sending one fewer, so those plans are not bounded here. Bounding
+    the last one makes the planner run the uncertain lateral pulses first and leave the last
+    vertical approach to be planned from where the head really is.
+    """
+    vertical = [seg for seg in segments if seg.regime is Regime.VERTICAL]
+    if vertical != [segments[0]] or segments[0].pulses != 1:
+        return -math.inf
+    var = sum(seg.pulses * _stride_of(steps, seg.regime).sigma ** 2 for seg in segments)
+    return segments[-1].end[1] + sigmas * math.sqrt(var)
+
+
 def _collides(segments: Sequence[Segment], plain: Sequence[Rect],
               swayed: Sequence[Rect]) -> bool:
     """Return True when a segment hits an obstacle (pre-inflated; vertical ones by the sway)."""
@@ -383,13 +400,14 @@ def plan_path(start: Point, goal: Point, steps: Steps, obstacles: Sequence[Rect]
                     len(segments), error)
             if best is not None and cost >= best[0]:
                 continue  # checking collisions is the expensive part: only for a better plan
-            if segments and segments[0].regime is Regime.VERTICAL and \
-                    _next_peak(segments, steps, config.overshoot_sigmas) > ceiling:
-                overshoot += 1  # a climb cannot be undone: never risk ending above the goal
-                continue
             if not all(config.wall.contains(s.end) for s in segments) or \
                     _collides(segments, plain, swayed):
                 blocked += 1
+                continue
+            if segments and segments[0].regime is Regime.VERTICAL and \
+                    max(_next_peak(segments, steps, config.overshoot_sigmas),
+                        _plan_peak(segments, steps, config.overshoot_sigmas)) > ceiling:
+                overshoot += 1  # a climb cannot be undone: never risk ending above the goal
                 continue
             best = (cost, segments)
     if best is None and overshoot:
