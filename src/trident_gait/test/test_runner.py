@@ -237,8 +237,22 @@ def test_pulse_not_reported_done_times_out_in_the_backend_clock():
     limit = 2.0 * pulse_duration(p) + 0.5
     assert r.poll(100.0 + limit - 0.01) is None and job.running
     r.poll(100.0 + limit + 0.01)
+    assert job.running  # judged at the next poll, after what was queued has been read
+    r.poll(100.0 + limit + 0.02)
     assert job.outcome is Outcome.FAILED
     assert job.message == f'pulse {p.id} timed out: not reported done within {limit:.2f} s'
+
+
+def test_a_done_read_after_a_starved_poll_saw_the_deadline_pass_is_not_a_timeout():
+    """The node slept past the deadline: on waking, its timer ran before the waiting DONE."""
+    r = runner()
+    job = GaitJob(SPECS[Regime.VERTICAL], count=2)
+    r.start(job)
+    p = r.poll(100.0)
+    late = 100.0 + 2.0 * pulse_duration(p) + 5.0
+    assert r.poll(late) is None and job.running
+    assert r.on_pulse_end(p.id, PulseEnd.DONE, '', 100.0 + pulse_duration(p))
+    assert r.poll(late + 0.01) is not None and job.running  # the second pulse goes out
 
 
 def test_rejected_pulse_fails_the_job_with_the_backend_reason():

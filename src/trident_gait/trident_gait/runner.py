@@ -245,6 +245,7 @@ class Flight:
     start: StampedPoint | None = None  # the head at rest before the pulse
     ended: float | None = None  # stamp of its DONE
     ended_steady: float | None = None  # [s] monotonic, when the runner first saw it DONE
+    overdue: bool = False  # past its deadline at the last poll
     ceiling: float = math.inf  # the next pulse's send time: the head moves again after it
 
 
@@ -367,7 +368,11 @@ class Runner:
                 return None
             flight = self.in_flight
             if flight is not None:
-                if now > flight.deadline:
+                if now > flight.deadline and not flight.overdue:
+                    # Judge it at the next poll: a node starved past the deadline reads the
+                    # newer /clock and runs its timer before the DONE that waits in its queue.
+                    flight.overdue = True
+                elif now > flight.deadline:
                     self.in_flight = None
                     flight.job.finish(Outcome.FAILED, f'pulse {flight.pulse.id} timed out: not '
                                       f'reported done within {self._timeout(flight.pulse):.2f} s')
