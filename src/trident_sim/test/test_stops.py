@@ -22,14 +22,24 @@ VERTICAL_500 = Pulse(90 * DEG, 1000 * DEG, 500 * DEG, 0.1, id=1)
 VERTICAL_500_RIGHT = Pulse(90 * DEG, -1000 * DEG, 500 * DEG, 0.1, id=2)
 
 
-def test_joint_stop_none_reproduces_the_model_without_stops_bit_for_bit():
-    # Figures printed by the code before joint stops existed (commit 8b5264f), same inputs.
+def test_joint_stop_none_reproduces_the_model_without_stops():
+    """Figures printed by the code before joint stops existed (commit 8b5264f), same inputs.
+
+    The adaptive integrator (solve_ivp) is exact only on one machine: numpy and scipy pick their
+    SIMD kernels by CPU, and step-size control turns a last-digit difference into a few
+    micrometres (seen: 0.04 um on a jump, 2.5 um over a two-pulse climb, between an Intel and an
+    AMD machine). 10 um and 1e-4 rad are far below what the stop changes (5 mm per jump) and
+    what the one-slip-per-landing rule changes (20 mm over this climb). The fixed-step plant
+    behind sim_node is checked bit for bit below.
+    """
     r = simulate_jump(OLD, VERTICAL_500)
-    assert (r.apex_dy, r.apex_dx, float(r.theta[-1, 2])) == (
-        0.06301584721368489, -0.0768796621547712, -1.729493850496799)
+    assert (r.apex_dy, r.apex_dx, float(r.theta[-1, 2])) == pytest.approx(
+        (0.06301584721368489, -0.0768796621547712, -1.729493850496799), abs=1e-5)
     slipping = replace(OLD, slip=0.005)
     c = simulate_climb(slipping, [VERTICAL_500, VERTICAL_500_RIGHT])
-    assert (c.net_dy, float(c.theta[-1, 1])) == (0.10046936163027562, -1.7939091387726014)
+    assert (c.net_dy, float(c.theta[-1, 1])) == pytest.approx(
+        (0.10046936163027562, -1.7939091387726014), abs=1e-4)
+    assert abs(c.net_dy - 0.10046936163027562) < 1e-5
     b = SimBackend(slipping)
     b.enable()
     b.submit(VERTICAL_500)
