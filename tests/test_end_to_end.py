@@ -18,6 +18,9 @@ import yaml
 from trident_bringup.motors import set_motors
 from trident_common import names
 from trident_common.names import absolute as topic  # bags and the graph: absolute names
+from trident_common.pulse import Pulse
+from trident_sim.model import simulate_jump
+from trident_sim.params import load_params
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 BACKEND_TOPICS = {topic(n) for n in (names.JOINT_STATES, names.MOTOR_STATE, names.PULSE_STATUS,
@@ -26,7 +29,7 @@ GAIT_TOPICS = {topic(n) for n in (names.GAIT_PULSE, names.GAIT_STATE)}
 MOCAP_TOPICS = {topic(n) for n in (names.MOCAP_MARKERS, names.HEAD_POSE, names.JUMP_METRICS)}
 DESCRIPTION_TOPICS = {topic(n) for n in (names.TF, names.TF_STATIC, names.ROBOT_DESCRIPTION)}
 METRIC_FIELDS = ('apex_rise', 'net_rise', 'lateral_displacement', 'slip')
-FRAME = 0.01  # [s], one Vicon frame at 100 Hz
+TELEMETRY = 0.005  # [s], one joint-state period at the sim's 200 Hz
 
 pytestmark = [pytest.mark.slow,
               pytest.mark.filterwarnings('ignore::DeprecationWarning:mcap_ros2.*')]
@@ -89,17 +92,18 @@ def start_bringup(processes, tmp_path, *args):
     print(set_motors(True, timeout=40.0))
     log = tmp_path / 'logs' / 'record.log'
     deadline = time.monotonic() + 30.0
-    while not all(f'recording {t} ' in log.read_text() for t in BACKEND_TOPICS | GAIT_TOPICS):
+    # the markers too: the bag must hold the first jump's stance (see test_sim_bringup_...)
+    joined = BACKEND_TOPICS | GAIT_TOPICS | {topic(names.MOCAP_MARKERS)}
+    while not all(f'recording {t} ' in log.read_text() for t in joined):
         assert time.monotonic() < deadline, log.read_text()
         time.sleep(0.1)  # polling a log file: nothing to block on
     return proc
 
 
-def steer_and_check_the_bag(processes, tmp_path, proc, sim: bool, goal=(0.0, 0.14),
-                            tolerance: tuple[str, ...] = ()) -> dict[str, list]:
+def steer_and_check_the_bag(processes, tmp_path, proc, sim: bool, goal=(0.0, 0.14)
+                            ) -> dict[str, list]:
     """Steer to ``goal`` [m], stop the bringup; check the bag holds every topic and the goal."""
-    steer = tool('trident_gait', 'steer', '--goal', *map(str, goal), '--timeout', '40',
-                 *tolerance)
+    steer = tool('trident_gait', 'steer', '--goal', *map(str, goal), '--timeout', '40')
     assert steer.returncode == 0, steer.stdout + steer.stderr
     assert 'steer: reached' in steer.stdout
     second = tool('trident_bringup', 'bringup', '--backend', 'sim')
@@ -145,15 +149,40 @@ def assert_bag_shows_the_robot(got: dict[str, list], truth: bool) -> None:
 
 def test_sim_bringup_steers_to_the_goal_records_every_topic_and_replays_to_same_metrics(
         processes, tmp_path):
+    """The live metrics equal the offline analysis of the bag and, for the first jump, the model.
+
+    The first jump starts from the model's rest state (hanging straight, joints at zero), so
+    ``simulate_jump`` of the first recorded pulse is its independent expectation. Bounds, from
+    the physics and the sampling (not from this run):
+
+    - start: the pulse's first 1 kHz tick is the COMPRESSING stamp; the onset is the last
+      telemetry sample before the torque step, so it lies in [stamp - 5 ms, stamp] (200 Hz).
+    - apex rise and lateral displacement: the node's plant matches the model within 1 mm
+      (docs/model.md#numerics), the markers carry no noise, and the apex is refined between
+      100 Hz frames to well under 0.5 mm: 1.5 mm.
+    - duration (start to apex): 5 ms for the onset sample, 1 ms for the plant's tick, and the
+      refined apex lies within one 10 ms frame of the true one: 16 ms.
+
+    Before the fix in trident_mocap.metrics the offline start of the first jump was the first
+    marker frame of the bag when the markers joined mid-stance, not the pulse onset.
+    """
     proc = start_bringup(processes, tmp_path, '--backend', 'sim', '--real-time-factor', '2')
-    # 0.03 m, not the 0.05 m default, for several jumps: with a single jump the live mocap
-    # node and the offline analysis disagree on the first jump's duration (start of the first
-    # hold vs the pulse onset), a discrepancy this test is not about
-    got = steer_and_check_the_bag(processes, tmp_path, proc, sim=True,
-                                  tolerance=('--tolerance', '0.03'))
+    got = steer_and_check_the_bag(processes, tmp_path, proc, sim=True)
     bag = tmp_path / 'bag'
     live = got[topic(names.JUMP_METRICS)]
     assert len(live) >= 1
+
+    pulse = got[topic(names.GAIT_PULSE)][0]
+    ref = simulate_jump(load_params(), Pulse(pulse.gamma_max, pulse.omega_c, pulse.omega_e,
+                                             pulse.rest_time, id=pulse.id))
+    compressing = next(m.header for m in got[topic(names.PULSE_STATUS)]
+                       if m.id == pulse.id and m.state == 1)  # PulseStatus.COMPRESSING
+    first = live[0]
+    t0 = compressing.stamp.sec + 1e-9 * compressing.stamp.nanosec
+    assert t0 - TELEMETRY - 1e-6 <= first.start_time <= t0 + 1e-6
+    assert first.apex_rise == pytest.approx(ref.apex_dy, abs=1.5e-3)
+    assert first.lateral_displacement == pytest.approx(ref.apex_dx, abs=1.5e-3)
+    assert first.duration == pytest.approx(ref.apex_time, abs=0.016)
 
     # record -> replay -> record again -> analyse == the metrics the live mocap node published
     again = tmp_path / 'replayed'
@@ -168,6 +197,8 @@ def test_sim_bringup_steers_to_the_goal_records_every_topic_and_replays_to_same_
     assert len(replayed[topic(names.MOCAP_MARKERS)]) == len(got[topic(names.MOCAP_MARKERS)])
     original, replay = (analyse(b, tmp_path / f'analysis-{b.name}') for b in (bag, again))
     assert replay == original  # the replayed stream carries every frame, stamp and sample
+    # offline too, the first jump starts at its pulse onset, not where the bag's markers begin
+    assert t0 - TELEMETRY - 1e-6 <= float(original[0]['start_time_s']) <= t0 + 1e-6
     assert len(replay) == len(live)
     # A jump in which the live mocap node itself missed frames (gap_frames > 0, CPU load) is
     # analysed from fewer frames live than from the bag; every other jump must agree exactly.
@@ -178,9 +209,10 @@ def test_sim_bringup_steers_to_the_goal_records_every_topic_and_replays_to_same_
             for field in METRIC_FIELDS:
                 column = next(c for c in row if c.startswith(field + '_'))
                 assert float(row[column]) == pytest.approx(getattr(msg, field), abs=1e-6), field
-            # Under CPU load the live node has been seen to close a jump up to two frames late
-            # (same displacements, settle decided later); offline analyses agree exactly.
-            assert float(row['duration_s']) == pytest.approx(msg.duration, abs=3 * FRAME)
+            # Start (pulse onset) to apex; the settle window, which a loaded live node may
+            # close a frame or two late, is not part of it. The onset is one telemetry sample:
+            # the live node may have lost the one the recorder kept, so one period (200 Hz).
+            assert float(row['duration_s']) == pytest.approx(msg.duration, abs=TELEMETRY + 1e-6)
     assert compared >= 1
 
 

@@ -160,6 +160,36 @@ def test_pulse_onset_from_the_torque_step() -> None:
     assert jump.motor_work == pytest.approx(0.0, abs=0.01 * 0.006)
 
 
+def test_markers_that_join_mid_stance_give_the_first_jump_its_pulse_onset() -> None:
+    """A capture whose marker stream begins during the first stance: same start and work.
+
+    The head is pinned all stance long, so the first hold of such a capture opens at its
+    first frame, after the pulse onset (a recorder or a mocap node that joined late). The
+    telemetry, which began earlier, still has the onset: the torque step 40 ms before lift-off.
+    Expected, by hand: start within one telemetry step (5 ms) before the onset, as for the
+    whole capture; work = 2 joints * 0.2 N*m * 1 rad/s = 0.4 W from the start to the apex,
+    less half a step (the trapezoid over the 5 ms step in which the torque switches on), the
+    same in both.
+    """
+    t, xy, _ = staircase(2)
+    first = detect_jumps(_track(t, xy), MetricsParams())[0]
+    tel_t = np.arange(0.0, t[-1], 0.005)
+    onset = first.liftoff_time - 0.04
+    torque = np.where(tel_t[:, None] >= onset, [0.2, -0.2], [0.0, 0.0])
+    gamma_dot = np.where(tel_t[:, None] >= onset, [1.0, -1.0], [0.0, 0.0])
+    tel = Telemetry.from_streams(tel_t, np.zeros((len(tel_t), 2)), gamma_dot, torque=torque)
+    whole = detect_jumps(_track(t, xy), MetricsParams(), tel)[0]
+    late = t >= onset + 0.02  # markers from mid-stance on
+    joined = detect_jumps(build_track(np.flatnonzero(late), t[late], xy[late],
+                                      np.zeros(int(late.sum())), 10), MetricsParams(), tel)[0]
+    for jump in (whole, joined):
+        assert onset - 0.0051 <= jump.start_time < onset
+        assert jump.motor_work == pytest.approx(
+            0.4 * (jump.apex_time - jump.start_time - 0.0025), rel=1e-9)
+    assert joined.start_time == whole.start_time and joined.duration == whole.duration
+    assert joined.motor_work == whole.motor_work
+
+
 def test_work_needs_currents_or_torques() -> None:
     t = np.arange(10) * 0.01
     tel = Telemetry.from_streams(t, np.zeros((10, 2)), np.zeros((10, 2)))

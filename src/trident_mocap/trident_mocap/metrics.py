@@ -15,8 +15,10 @@ Per jump (all in the wall frame, head point):
 - net rise: the position ``settle_time`` after the apex (or just before the next lift-off, if
   that comes first) minus the stance position; slip = apex y minus that settled y;
 - start: the pulse onset when telemetry is given (where the joint torque switches on, or from
-  the joint angles without torques, see ``_onset``), otherwise the previous re-attachment (or
-  the start of the first hold);
+  the joint angles without torques, see ``_onset``), searched from the previous re-attachment
+  (for the first jump from the start of the first hold or of the telemetry, whichever is
+  earlier: the head is pinned in stance, so a hold that opens the data may begin mid-stance);
+  otherwise the previous re-attachment (or the start of the first hold);
 - motor work: ``W = integral k_T * gear_ratio * (gdot1 i1 + gdot2 i2) dt`` from start to apex
   (docs/model.md#efficiency: motor work from pulse start to apex), from joint torques if no
   currents;
@@ -437,7 +439,12 @@ def detect_jumps(track: HeadTrack, params: MetricsParams, telemetry: Telemetry |
         inside = np.flatnonzero(dev <= params.hold_tolerance / 2)
         liftoff = run.hold_start + int(inside[-1]) if len(inside) else a - 1
         stance_start = float(t[run.hold_start]) if attach is None else attach
-        onset = _onset(telemetry, params, stance_start, float(t[liftoff]))
+        search_from = stance_start
+        if attach is None and telemetry is not None and len(telemetry):
+            # The first hold may begin mid-stance (a marker stream that joined late, the
+            # head pinned all stance long): the pulse onset can precede it, in the telemetry.
+            search_from = min(stance_start, float(telemetry.t[0]))
+        onset = _onset(telemetry, params, search_from, float(t[liftoff]))
         start = onset if math.isfinite(onset) else stance_start
         w_signed, w_pos = (math.nan, math.nan) if work is None else work.between(start, t_apex)
         apex_rise = y_apex - float(p0[1])
