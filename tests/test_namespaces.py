@@ -56,10 +56,13 @@ def test_two_namespaced_robots_reach_their_own_goals_at_once(processes, make_nod
         out = proc.stdout.read()
         assert proc.returncode == 0 and 'steer: reached' in out, f'{ns}: {out}'
         sent[ns] = int(re.findall(r'(\d+) pulses', out)[-1])
-    spin(executor, lambda: False, 0.5)
-    for ns, (gx, gy) in GOALS.items():
+    def near_goal(ns: str) -> bool:
         head = poses[ns][-1].pose.position
-        assert math.hypot(head.x - gx, head.y - gy) < 0.06, (ns, head)
+        return math.hypot(head.x - GOALS[ns][0], head.y - GOALS[ns][1]) < 0.06
+
+    # the steer CLIs saw the goal reached; this test's own subscription may lag behind them
+    assert spin(executor, lambda: all(poses[ns] and near_goal(ns) for ns in GOALS), 20.0), {
+        ns: poses[ns][-1].pose.position if poses[ns] else None for ns in GOALS}
     # each robot's topic carried exactly the pulses its own steer goal sent
     assert {ns: len(p) for ns, p in pulses.items()} == sent
     # nothing leaked into the root namespace; frames are per robot

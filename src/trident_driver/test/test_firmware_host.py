@@ -318,10 +318,14 @@ def test_driver_node_on_the_firmware_runs_a_pulse_and_reports_watchdog_estop_and
     assert spin(executor, lambda: len(joints) > 200 and motors, 20.0), why()
     assert list(joints[-1][1].name) == list(names.JOINT_NAMES)
     assert not motors[-1].enabled
-    t0, n0 = joints[-1][0], len(joints)
-    spin(executor, lambda: False, 1.0)
-    rate = (len(joints) - n0) / (joints[-1][0] - t0)
-    assert 300.0 < rate < 700.0  # telemetry_rate 500 Hz, set in the firmware by the driver
+    n0 = len(joints)
+    assert spin(executor, lambda: len(joints) > n0 + 200, 10.0), why()
+    # telemetry_rate 500 Hz, set in the firmware by the driver: the stamps (the firmware's
+    # sample times) of consecutive samples are 2 ms apart. From the stamps, not the arrivals:
+    # a loaded test process receives late and in bursts, and may lose some of them.
+    stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in joints[n0:]]
+    step = sorted(b - a for a, b in zip(stamps[:-1], stamps[1:], strict=True))[len(stamps) // 2]
+    assert 1 / 700.0 < step < 1 / 300.0, step
 
     response = call_enable(True)
     assert response.success, response.message + why()
@@ -384,5 +388,6 @@ def test_driver_node_on_the_firmware_runs_a_pulse_and_reports_watchdog_estop_and
     assert not response.success  # refused while the joint is out
     assert spin(executor, lambda: 'ENABLE refused: joint 2' in processes.output(driver), 2.0)
     fw_host.proc.send_signal(signal.SIGUSR2)
-    spin(executor, lambda: False, 0.2)
+    # the joint is back inside its limit (the firmware reports it) before ENABLE may succeed
+    assert spin(executor, lambda: joints[-1][1].position[1] > -95 * DEG, 5.0), why()
     assert call_enable(True).success, why()

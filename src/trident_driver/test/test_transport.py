@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import os
 import queue
+import select
 import threading
 import time
 import tty
@@ -28,6 +29,18 @@ class Pty:
         os.unlink(self.link)
         os.close(self.master)
         os.close(self.slave)
+
+
+def read_master(fd, count, timeout=5.0):
+    """Read ``count`` bytes from the pty master, waiting on select (the tty layer is async)."""
+    data = b''
+    deadline = time.monotonic() + timeout
+    while len(data) < count:
+        left = deadline - time.monotonic()
+        assert left > 0, f'got {data!r} of {count} bytes within {timeout} s'
+        if select.select([fd], [], [], left)[0]:
+            data += os.read(fd, count - len(data))
+    return data
 
 
 def wait_event(transport, kind, timeout=3.0):
@@ -110,14 +123,18 @@ def test_write_timeout_keeps_the_port_open_and_the_next_frame_starts_clean(tmp_p
             transport.write(b'\x01' * 1_000_000)  # nobody reads the master side
         assert transport.is_open and transport.write_errors == 1
         os.set_blocking(pty.master, False)
-        while True:  # drain what got through
+        while True:  # drain what got through, to make room for the next frame
             try:
                 os.read(pty.master, 65536)
             except BlockingIOError:
                 break
         transport.write(b'\x02\x00')
-        time.sleep(0.05)
-        assert os.read(pty.master, 16) == b'\x00\x02\x00'  # delimiter ends the cut frame
+        # The tty layer delivers asynchronously: the tail of the cut frame may still come
+        # ahead of the delimiter that ends it and the next frame.
+        data = b''
+        while not data.endswith(b'\x02\x00'):
+            data += read_master(pty.master, 1)
+        assert data[-3:] == b'\x00\x02\x00' and set(data[:-3]) <= {0x01}, data[-16:]
     finally:
         transport.stop()
         pty.close()

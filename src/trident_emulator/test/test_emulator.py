@@ -17,10 +17,11 @@ EXE = pathlib.Path(__file__).resolve().parents[3] / 'install' / 'trident_emulato
     'trident_emulator' / 'teensy_emulator'
 
 
-def read_messages(fd, seconds):
+def read_messages(fd, enough, timeout=20.0):
+    """Read and decode from ``fd`` until ``enough(messages)`` holds (or ``timeout`` [s])."""
     deframer, out = Deframer(), []
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
+    end = time.monotonic() + timeout
+    while not enough(out) and time.monotonic() < end:
         if select.select([fd], [], [], 0.05)[0]:
             out += [decode(p) for p in deframer.feed(os.read(fd, 4096))]
     return out, deframer
@@ -36,7 +37,8 @@ def test_emulator_attaches_to_a_given_tty_and_speaks_the_protocol():
         assert select.select([master], [], [], 10.0)[0]
         assert os.read(master, 1) == b'\x00'  # the leading delimiter after boot (section 1)
         os.write(master, b'\x00' + encode(Hello(), 0))
-        messages, deframer = read_messages(master, 1.5)
+        messages, deframer = read_messages(
+            master, lambda got: sum(isinstance(m, Telemetry) for m in got) > 100)
         assert isinstance(messages[0], Log) and b'trident fw ready' in messages[0].text
         assert isinstance(messages[1], Version) and messages[1].firmware_build == 1
         telemetry = [m for m in messages if isinstance(m, Telemetry)]
