@@ -3,7 +3,7 @@
 <package format="3">
   <name>trident_common</name>
   <version>0.1.0</version>
-  <description>Shared names, frames, pulse limits and the robot-file loader of the Trident stack (pure Python, no rclpy).</description>
+  <description>Shared names, frames, pulse limits, the robot-file loader and the Vicon Nexus CSV reader of the Trident stack (pure Python, no rclpy).</description>
   <maintainer email="trident@example.com">Trident maintainers</maintainer>
   <license>Apache-2.0</license>
 

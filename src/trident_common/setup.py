@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='Trident maintainers',
     maintainer_email='trident@example.com',
-    description='Shared names, frames, pulse limits and the robot-file loader (pure Python).',
+    description='Shared names, frames, pulse limits, robot-file loader, Nexus CSV reader (pure).',
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={

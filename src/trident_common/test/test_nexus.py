@@ -5,7 +5,7 @@ import pathlib
 import numpy as np
 import pytest
 
-from trident_mocap.nexus import (
+from trident_common.nexus import (
     NexusDevices,
     NexusFormatError,
     NexusTrajectories,
