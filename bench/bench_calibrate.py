@@ -12,7 +12,8 @@ C_y x1.5, slip 7 mm and stall torque x0.85, plus encoder and marker noise) is ru
 Each is repeated (``--repeats``, interleaved: the machine is shared); medians and their ratio
 are printed, with the estimates of both (they must agree within their intervals).
 
-Run: ``python bench/bench_calibrate.py`` (``--jumps 30 --repeats 3``).
+Run: ``python bench/bench_calibrate.py`` (``--jumps 30 --repeats 3``). With ``--coverage 20`` it
+runs the coverage study of the intervals instead (20 fits of C_y and slip on fresh recordings).
 """
 from __future__ import annotations
 
@@ -34,8 +35,8 @@ from trident_sim.studies.synthetic import lab_pulses, record_jumps, recording_fr
 
 
 def solve_ivp_jump(integ: BatchIntegrator, jump: MeasuredJump, rtol: float, atol: float
-                   ) -> tuple[np.ndarray, np.ndarray]:
-    """Simulate one jump (rest 0) with solve_ivp; return the step times and states."""
+                   ) -> tuple[np.ndarray, np.ndarray, list[float]]:
+    """Simulate one jump (rest 0) with solve_ivp; return step times, states, landing times."""
     p = jump.pulse
     cmd = PulseCommand(p)
     bps = [cmd.t_compress, cmd.t_extend_end]
@@ -44,6 +45,7 @@ def solve_ivp_jump(integ: BatchIntegrator, jump: MeasuredJump, rtol: float, atol
     t, seg, flight = 0.0, 0, False
     ts, ys = [np.array([0.0])], [y[None]]
     lift_y = np.nan
+    landings: list[float] = []
 
     def ctx(seg: int, flight: bool) -> Context:
         return Context(pulses, pulses.breakpoints, np.array([seg]), np.array([flight]))
@@ -85,6 +87,7 @@ def solve_ivp_jump(integ: BatchIntegrator, jump: MeasuredJump, rtol: float, atol
                 yy = y[None].copy()
                 fl = np.array([True])
                 integ.attach(np.array([0]), yy, fl, np.array([y[1] - lift_y]))
+                landings.append(t)
                 y, flight = yy[0], False
             elif rises(t, y, seg):
                 flight, lift_y = True, y[1]
@@ -95,23 +98,49 @@ def solve_ivp_jump(integ: BatchIntegrator, jump: MeasuredJump, rtol: float, atol
         t, y = float(sol.t[-1]), sol.y[:, -1].copy()
         if t >= t_max:
             break
-    return np.concatenate(ts), np.concatenate(ys)
+    return np.concatenate(ts), np.concatenate(ys), landings
 
 
 def solve_ivp_simulate(params: RobotParams, jumps: Sequence[MeasuredJump], *,
                        rtol: float = 1e-6, atol: float = 1e-9) -> identify.Simulated:
     """Per-jump solve_ivp stand-in for :func:`identify.simulate_jumps` (same outputs)."""
     integ = BatchIntegrator(params, rtol=rtol, atol=atol)
-    gammas, apex, dx, dy = [], [], [], []
+    gammas, currents, weights, apex, dx, dy = [], [], [], [], [], []
     for jump in jumps:
-        t, y = solve_ivp_jump(integ, jump, rtol, atol)
+        t, y, landings = solve_ivp_jump(integ, jump, rtol, atol)
+        weights.append(identify.landing_taper(jump.t_current, landings))
         order = np.argsort(t, kind='stable')
         t, y = t[order], y[order]
         gammas.append(identify.joint_angles_at(jump.t, t, y))
+        currents.append(identify.motor_currents_at(params, jump.pulse, jump.t_current, t, y))
         apex.append(np.max(np.interp(jump.t_head, t, y[:, 1])))
         dx.append(y[-1, 0])
         dy.append(y[-1, 1])
-    return identify.Simulated(gammas, np.array(apex), np.array(dx), np.array(dy))
+    return identify.Simulated(gammas, currents, weights, np.array(apex), np.array(dx),
+                              np.array(dy))
+
+
+def coverage_study(trials: int, jumps: int) -> None:
+    """Repeated fits of C_y and slip on fresh recordings: how often the 95% intervals cover.
+
+    The full form of test_calibrate's coverage check (which runs a few slip-only trials):
+    seeds 500.., ``jumps`` jumps each, the truth C_y x1.5 and slip 7 mm (reachable exactly).
+    """
+    base = RobotParams()
+    truth = RobotParams(c_y=1.5 * base.c_y, slip=0.007)
+    true = {'c_y': truth.c_y, 'slip': truth.slip}
+    hits = {name: 0 for name in true}
+    t0 = time.perf_counter()
+    for seed in range(500, 500 + trials):
+        raw = record_jumps(truth, lab_pulses(jumps), np.random.default_rng(seed))
+        cal = identify.calibrate(base, recording_from_raw(raw, truth).jumps, tuple(true))
+        for k, name in enumerate(cal.names):
+            lo, hi = cal.ci95[k]
+            hits[name] += bool(lo <= true[name] <= hi)
+    print(f'coverage of the 95% intervals, {trials} trials of {jumps} jumps '
+          f'({time.perf_counter() - t0:.0f} s, load average {os.getloadavg()[0]:.1f}):')
+    for name, h in hits.items():
+        print(f'  {name:<6} {h} of {trials} ({100.0 * h / trials:.0f}%)')
 
 
 def main() -> None:
@@ -119,7 +148,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--jumps', type=int, default=30)
     ap.add_argument('--repeats', type=int, default=3)
+    ap.add_argument('--coverage', type=int, default=0, metavar='TRIALS',
+                    help='instead: the coverage study of the intervals over TRIALS fits of '
+                    '5 jumps each (docs/calibration.md#checks)')
     args = ap.parse_args()
+    if args.coverage:
+        coverage_study(args.coverage, 5)
+        return
     base = RobotParams()
     truth = RobotParams(c_y=1.5 * base.c_y, slip=0.007, tau_stall=0.85 * base.tau_stall)
     raw = record_jumps(truth, lab_pulses(args.jumps), np.random.default_rng(7))

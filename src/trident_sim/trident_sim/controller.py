@@ -76,6 +76,18 @@ class PulseCommand:
             return 0.0, 0.0, Phase.RESTING
         return 0.0, 0.0, Phase.DONE
 
+    def sample_array(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(gamma_c, omega_cmd)`` arrays at times ``t`` [s], as :meth:`sample`."""
+        t = np.asarray(t, dtype=float)
+        p = self.pulse
+        comp = t < self.t_compress
+        ext = ~comp & (t < self.t_extend_end)
+        rate = -self.sign * p.omega_e
+        gc = np.where(comp, p.omega_c * np.maximum(t, 0.0),
+                      np.where(ext, self.sign * p.gamma_max + rate * (t - self.t_compress),
+                               0.0))
+        return gc, np.where(comp, p.omega_c, np.where(ext, rate, 0.0))
+
 
 def clip_envelope(tau: float, gamma_dot: float, params: RobotParams) -> float:
     """Clip a commanded torque [N*m] to the linear DC-motor envelope at joint speed [rad/s]."""
@@ -110,6 +122,15 @@ def pd_torque(gamma_c: float, omega_cmd: float, gamma: np.ndarray, gamma_dot: np
     """
     return np.array(pd_pair(gamma_c, omega_cmd, float(gamma[0]), float(gamma[1]),
                             float(gamma_dot[0]), float(gamma_dot[1]), params))
+
+
+def pd_torque_array(gamma_c: np.ndarray, omega_cmd: np.ndarray, gamma: np.ndarray,
+                    gamma_dot: np.ndarray, params: RobotParams) -> np.ndarray:
+    """Vectorised :func:`pd_torque`: torques (K, 2) [N*m] for (K,) commands, (K, 2) states."""
+    cmd = np.stack([gamma_c, -gamma_c], axis=1)
+    rate = np.stack([omega_cmd, -omega_cmd], axis=1)
+    tau = params.kp * (cmd - gamma) + params.kd * (rate - gamma_dot)
+    return clip_envelope_array(tau, gamma_dot, params)
 
 
 def clip_envelope_array(tau: np.ndarray, gamma_dot: np.ndarray,

@@ -1,17 +1,22 @@
 """``ros2 run trident_sim calibrate``: fit the model to jumps recorded by this stack.
 
-    ros2 run trident_sim calibrate BAG... [--fit c_y,slip,stall_scale] [--out DIR]
-                                          [--params FILE] [--motor 75:1]
+    ros2 run trident_sim calibrate INPUT... [--fit c_y,slip,stall_scale] [--out DIR]
+                                            [--params FILE] [--motor 75:1]
+                                            [--pulses LOG]... [--angle-channels A1 A2]
+                                            [--current-channels I1 I2]
 
-Reads the jumps of each rosbag2 bag (/trident/gait_pulse, /joint_states,
-/trident/mocap/markers, and /trident/pulse_status when present), fits the named parameters
+Reads the jumps of each input: a rosbag2 bag (/trident/gait_pulse, /joint_states,
+/trident/mocap/markers, and /trident/pulse_status and /trident/motor_state when present), or
+a Vicon Nexus CSV capture with its pulse log (``--pulses``, one per capture, in order; joint
+angles and motor currents from its Devices channels when named). Fits the named parameters
 (:data:`trident_sim.studies.identify.FIT_PARAMETERS`) with least squares and writes to DIR:
 ``report.txt`` (estimates, 95% intervals, correlation, warnings, residuals per jump),
 ``residuals.csv``, ``overlay.png`` (measured against simulated joint traces, before and after)
 and ``calibrated_robot.yaml``, an overlay of the fitted values only that ``--params`` of the
 studies and ``params_file`` of sim_node accept. docs/calibration.md.
 
-Exit status: 0 done, 1 bad input (missing topic or file, too few jumps, bad parameter),
+Exit status: 0 done, 1 bad input (missing topic, file, pulse log or head markers, pulse
+times outside the capture, too few jumps, bad parameter),
 3 the fit failed (NaN, failed simulation, no convergence). Nothing is written unless the fit
 succeeded; ``calibrated_robot.yaml`` is written last.
 """
@@ -25,11 +30,10 @@ import math
 import pathlib
 import sys
 
-import numpy as np
 import yaml
 
 from trident_common.robot import SCHEMA
-from trident_sim.params import MOTOR_PRESETS, ParamError, RobotParams, load_params
+from trident_sim.params import MOTOR_PRESETS, ParamError, load_params
 from trident_sim.studies.identify import (
     DEFAULT_FIT,
     FIT_PARAMETERS,
@@ -37,18 +41,27 @@ from trident_sim.studies.identify import (
     FitError,
     Noise,
     calibrate,
+    current_noise,
+    without_currents,
 )
-from trident_sim.studies.recordings import MeasuredJump, Recording, RecordingError, read_inputs
+from trident_sim.studies.recordings import (
+    MeasuredJump,
+    NexusChannels,
+    Recording,
+    RecordingError,
+    read_inputs,
+)
 
 OVERLAY_NAME = 'calibrated_robot.yaml'
 PLOT_JUMPS = 6  # jumps drawn in the overlay plot
+MIN_CURRENT_NOISE = 0.001  # [A] floor of the estimated current noise (a quantised sensor)
 
 
-def format_report(cal: Calibration, rec: Recording) -> str:
-    """Return the text report of a calibration."""
+def format_report(cal: Calibration, rec: Recording, notes: Sequence[str] = ()) -> str:
+    """Return the text report of a calibration (``notes``: e.g. where the weights came from)."""
     lines = [f'calibration from {", ".join(rec.inputs)}',
              f'{len(rec.jumps)} jumps used, {len(rec.skipped)} skipped',
-             *(f'  skipped: {s}' for s in rec.skipped),
+             *(f'  skipped: {s}' for s in rec.skipped), *notes,
              f'{cal.n_residuals} residuals, {cal.evaluations} model evaluations, '
              f'{cal.elapsed:.1f} s',
              f'cost {cal.cost_before:.6g} -> {cal.cost_after:.6g} '
@@ -65,11 +78,12 @@ def format_report(cal: Calibration, rec: Recording) -> str:
         lines.append(f'{name:<16}' + ''.join(f'{v:>14.3f}' for v in cal.correlation[k]))
     lines += ['', *(f'WARNING: {w}' for w in cal.warnings)] if cal.warnings else []
     lines += ['', 'residuals per jump (simulated - measured), before -> after:',
-              f'{"jump":<40}{"joint rms [deg]":>18}{"apex dy [mm]":>18}{"net dx [mm]":>18}'
-              f'{"net dy [mm]":>18}']
+              f'{"jump":<40}{"joint rms [deg]":>18}{"current rms [mA]":>18}{"apex dy [mm]":>18}'
+              f'{"net dx [mm]":>18}{"net dy [mm]":>18}']
     for b, a in zip(cal.before, cal.after, strict=True):
         lines.append(f'{a.source[-40:]:<40}'
                      f'{math.degrees(b.joint_rms):>8.3f} ->{math.degrees(a.joint_rms):>7.3f}'
+                     f'{b.current_rms * 1e3:>8.1f} ->{a.current_rms * 1e3:>7.1f}'
                      + ''.join(f'{getattr(b, f) * 1e3:>8.2f} ->{getattr(a, f) * 1e3:>7.2f}'
                                for f in ('apex_dy', 'net_dx', 'net_dy')))
     return '\n'.join(lines) + '\n'
@@ -118,34 +132,48 @@ def write_residuals(path: pathlib.Path, cal: Calibration) -> None:
     """Write one row per jump: before and after residuals, SI units."""
     with open(path, 'w', newline='') as f:
         w = csv.writer(f)
-        w.writerow(['jump', 'joint_rms_before_rad', 'joint_rms_after_rad', 'apex_dy_before_m',
+        w.writerow(['jump', 'joint_rms_before_rad', 'joint_rms_after_rad',
+                    'current_rms_before_A', 'current_rms_after_A', 'apex_dy_before_m',
                     'apex_dy_after_m', 'net_dx_before_m', 'net_dx_after_m', 'net_dy_before_m',
                     'net_dy_after_m'])
         for b, a in zip(cal.before, cal.after, strict=True):
             w.writerow([a.source, *(repr(v) for pair in (
-                (b.joint_rms, a.joint_rms), (b.apex_dy, a.apex_dy), (b.net_dx, a.net_dx),
-                (b.net_dy, a.net_dy)) for v in pair)])
+                (b.joint_rms, a.joint_rms), (b.current_rms, a.current_rms),
+                (b.apex_dy, a.apex_dy), (b.net_dx, a.net_dx), (b.net_dy, a.net_dy))
+                for v in pair)])
 
 
 def plot_overlay(path: pathlib.Path, cal: Calibration, jumps: Sequence[MeasuredJump]) -> None:
-    """Draw measured and simulated joint traces (before/after) of the first jumps."""
+    """Draw measured and simulated joint traces and currents (before/after) of the first jumps.
+
+    Jumps without joint traces (a Nexus capture without angle channels) show the currents
+    only, or nothing; the head displacements are in the report.
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
     shown = min(PLOT_JUMPS, len(jumps))
-    fig, axes = plt.subplots(shown, 2, figsize=(10, 2.2 * shown), squeeze=False, sharex='row')
+    with_current = any(j.t_current.size for j in jumps)
+    ncols = 4 if with_current else 2
+    fig, axes = plt.subplots(shown, ncols, figsize=(5 * ncols, 2.2 * shown), squeeze=False,
+                             sharex='row')
     for k in range(shown):
         j = jumps[k]
-        for col in range(2):
+        for col in range(ncols):
             ax = axes[k, col]
-            ax.plot(j.t * 1e3, np.degrees(j.gamma[:, col]), '.', ms=3, color='0.3',
-                    label='measured')
-            ax.plot(j.t * 1e3, np.degrees(cal.simulated_before.gamma[k][:, col]), '--',
-                    color='tab:orange', label='model before')
-            ax.plot(j.t * 1e3, np.degrees(cal.simulated_after.gamma[k][:, col]), '-',
-                    color='tab:blue', label='model after')
-            ax.set_ylabel(f'gamma{col + 1} [deg]')
+            if col < 2:
+                t, meas, scale, label = j.t, j.gamma, math.degrees(1.0), f'gamma{col + 1} [deg]'
+                before, after = cal.simulated_before.gamma[k], cal.simulated_after.gamma[k]
+            else:
+                t, meas, scale, label = j.t_current, j.current, 1e3, f'I{col - 1} [mA]'
+                before, after = cal.simulated_before.current[k], cal.simulated_after.current[k]
+            c = col % 2
+            ax.plot(t * 1e3, meas[:, c] * scale, '.', ms=3, color='0.3', label='measured')
+            ax.plot(t * 1e3, before[:, c] * scale, '--', color='tab:orange',
+                    label='model before')
+            ax.plot(t * 1e3, after[:, c] * scale, '-', color='tab:blue', label='model after')
+            ax.set_ylabel(label)
             ax.set_title(f'{j.source[-40:]}', fontsize=8)
     for ax in axes[-1]:
         ax.set_xlabel('time from pulse start [ms]')
@@ -158,7 +186,25 @@ def plot_overlay(path: pathlib.Path, cal: Calibration, jumps: Sequence[MeasuredJ
 def build_parser() -> argparse.ArgumentParser:
     """Return the command-line parser."""
     p = argparse.ArgumentParser(prog='calibrate', description=__doc__.split('\n')[0])
-    p.add_argument('inputs', nargs='+', metavar='INPUT', help='rosbag2 bag directories')
+    p.add_argument('inputs', nargs='+', metavar='INPUT',
+                   help='rosbag2 bag directories, or Vicon Nexus CSV captures (*.csv, each with '
+                   'a --pulses log)')
+    p.add_argument('--pulses', action='append', default=[], metavar='LOG',
+                   help='pulse log (CSV) of a Nexus capture; once per capture, in the order '
+                   'of the captures (docs/calibration.md#pulse-log)')
+    p.add_argument('--pulse-time-offset', type=float, default=0.0, metavar='SECONDS',
+                   help="added to the pulse logs' starts to put them in capture time")
+    p.add_argument('--angle-channels', nargs=2, metavar=('NAME', 'NAME'), default=None,
+                   help='Nexus Devices channels of the joint 1, 2 angles (encoder outputs)')
+    p.add_argument('--angle-scale', type=float, default=1.0,
+                   help='[rad/V] for angle channels in V (channels in rad or deg: unused)')
+    p.add_argument('--current-channels', nargs=2, metavar=('NAME', 'NAME'), default=None,
+                   help='Nexus Devices channels of the joint 1, 2 motor currents')
+    p.add_argument('--current-scale', type=float, default=1.0,
+                   help='[A/V] current sensor gain for channels in V (channels in A: unused)')
+    p.add_argument('--no-current', action='store_true',
+                   help='fit the kinematics only: ignore /trident/motor_state and current '
+                   'channels')
     p.add_argument('--fit', default=','.join(DEFAULT_FIT),
                    help=f'comma-separated parameters to fit (default {",".join(DEFAULT_FIT)}; '
                    f'choose from {", ".join(FIT_PARAMETERS)})')
@@ -170,31 +216,59 @@ def build_parser() -> argparse.ArgumentParser:
                    help='joint-angle measurement noise, std [deg] (default 0.14)')
     p.add_argument('--head-noise-mm', type=float, default=Noise().head * 1e3,
                    help='head displacement noise, std [mm] (default 0.5)')
+    p.add_argument('--current-noise-ma', type=float, default=None,
+                   help='motor current noise, std [mA] (default: estimated from the scatter '
+                   'at rest before the pulses)')
     p.add_argument('--rtol', type=float, default=1e-6, help='integration tolerance')
     p.add_argument('--max-evaluations', type=int, default=200)
+    p.add_argument('--no-plots', action='store_true', help='do not draw overlay.png')
     return p
 
 
-def run(args: argparse.Namespace) -> tuple[Calibration, Recording, RobotParams]:
+def _pair(names: Sequence[str] | None) -> tuple[str, str] | None:
+    return None if names is None else (names[0], names[1])
+
+
+def run(args: argparse.Namespace) -> tuple[Calibration, Recording, list[str]]:
     """Read the inputs and fit; the library path of :func:`main`.
 
+    :return: the calibration, the recording and notes for the report.
     :raises RecordingError, ParamError, FitError: as :func:`main` reports them.
     """
     base = load_params(args.params, args.motor)
-    noise = Noise(math.radians(args.joint_noise_deg), args.head_noise_mm * 1e-3)
     fit = [n.strip() for n in args.fit.split(',') if n.strip()]
-    rec = read_inputs(args.inputs, base)
+    channels = NexusChannels(_pair(args.angle_channels), args.angle_scale,
+                             _pair(args.current_channels), args.current_scale)
+    rec = read_inputs(args.inputs, base, pulse_logs=args.pulses, channels=channels,
+                      pulse_time_offset=args.pulse_time_offset, currents=not args.no_current)
     rec.require()
-    cal = calibrate(base, rec.jumps, fit, noise=noise, rtol=args.rtol,
+    jumps = without_currents(rec.jumps) if args.no_current else rec.jumps
+    notes = []
+    n_current = sum(j.t_current.size > 0 for j in jumps)
+    if args.current_noise_ma is not None:
+        i_noise = args.current_noise_ma * 1e-3
+        source = 'given'
+    else:
+        estimate = current_noise(jumps)
+        i_noise = max(estimate or Noise().current, MIN_CURRENT_NOISE)
+        source = 'default (no currents at rest)' if estimate is None else \
+            'estimated from the scatter at rest before the pulses'
+    if n_current:
+        notes.append(f'motor currents of {n_current} jumps used, noise {i_noise * 1e3:.1f} mA '
+                     f'({source})')
+    else:
+        notes.append('no motor currents: kinematics only')
+    noise = Noise(math.radians(args.joint_noise_deg), args.head_noise_mm * 1e-3, i_noise)
+    cal = calibrate(base, jumps, fit, noise=noise, rtol=args.rtol,
                     max_evaluations=args.max_evaluations)
-    return cal, rec, base
+    return cal, rec, notes
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     args = build_parser().parse_args(argv)
     try:
-        cal, rec, _ = run(args)
+        cal, rec, notes = run(args)
     except (RecordingError, ParamError) as err:
         print(f'calibrate: {err}', file=sys.stderr)
         return 1
@@ -203,10 +277,11 @@ def main(argv: list[str] | None = None) -> int:
         return 3
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    report = format_report(cal, rec)
+    report = format_report(cal, rec, notes)
     (out / 'report.txt').write_text(report)
     write_residuals(out / 'residuals.csv', cal)
-    plot_overlay(out / 'overlay.png', cal, rec.jumps)
+    if not args.no_plots:
+        plot_overlay(out / 'overlay.png', cal, rec.jumps)
     (out / OVERLAY_NAME).write_text(overlay_yaml(cal, rec.inputs, args.motor))
     print(report, end='')
     print(f'wrote {out / OVERLAY_NAME}: use it as --params of the studies, or start sim_node '

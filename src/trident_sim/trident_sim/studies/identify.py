@@ -2,8 +2,9 @@
 
 :func:`calibrate` fits a chosen subset of :data:`FIT_PARAMETERS` with
 ``scipy.optimize.least_squares``. Residuals: each jump's two joint-angle traces at the
-recorded sample times, and its head displacements (apex rise, lateral displacement at the
-apex, net rise), each divided by its measurement noise. Every evaluation simulates all the
+recorded sample times, its two motor currents when recorded (model: motor torque / k_t),
+and its head displacements (apex rise, lateral displacement, net rise), each divided by
+its measurement noise. Every evaluation simulates all the
 jumps in one :class:`~trident_sim.integrator.BatchIntegrator` batch, each from its recorded
 starting pose.
 
@@ -26,12 +27,15 @@ from scipy.interpolate import CubicHermiteSpline
 from scipy.optimize import least_squares
 from scipy.stats import t as student_t
 
+from trident_common.pulse import Pulse
+from trident_sim.controller import PulseCommand, pd_torque_array
 from trident_sim.integrator import BatchIntegrator, PulseArrays, rest_state
 from trident_sim.params import ParamError, RobotParams
 from trident_sim.studies.recordings import MIN_JUMPS, MeasuredJump
 
 CORRELATED = 0.95  # |correlation| above which two estimates are not separately identified
 FLAT = 1e-6  # a Jacobian column this small (relative to the largest) has no effect
+START_INSIDE = 0.01  # [typical sizes] least distance of the fit's start from a bound
 
 
 class FitError(RuntimeError):
@@ -84,9 +88,12 @@ class Noise:
 
     joint: float = 0.0025  # [rad] encoder: 910 counts/rev quantisation (2 mrad) + jitter
     head: float = 0.0005  # [m] head displacement from the Vicon markers
+    # [A] motor current sensor (docs/calibration.md#the-fit): the CLI estimates it from the
+    # scatter at rest before each pulse unless it is given
+    current: float = 0.02
 
     def __post_init__(self) -> None:
-        for name in ('joint', 'head'):
+        for name in ('joint', 'head', 'current'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ParamError(f'{name} noise = {value!r}: must be finite and > 0')
@@ -97,6 +104,8 @@ class Simulated:
     """Model predictions for a list of jumps (same order)."""
 
     gamma: list[np.ndarray]  # each (K, 2) [rad] at the jump's sample times
+    current: list[np.ndarray]  # each (L, 2) [A] motor currents at the jump's current times
+    current_weight: list[np.ndarray]  # each (L,) in [0, 1]: tapered to 0 at a landing
     apex_dy: np.ndarray  # (N,) [m] highest head position at the jump's frame times
     net_dx: np.ndarray  # (N,) [m]
     net_dy: np.ndarray  # (N,) [m]
@@ -116,15 +125,36 @@ def simulate_jumps(params: RobotParams, jumps: Sequence[MeasuredJump], *, rtol: 
     y0 = rest_state(n, np.array([j.theta0 for j in jumps]))
     out = BatchIntegrator(params, rtol=rtol, atol=atol).run(pulses, y0, mode='climb',
                                                              record=True)
-    gammas, apex = [], np.zeros(n)
+    gammas, currents, weights, apex = [], [], [], np.zeros(n)
     for k, jump in enumerate(jumps):
         tr = out.traces[k]
         y = np.array(tr.y)
         t = np.array(tr.t)
         gammas.append(joint_angles_at(jump.t, t, y))
+        currents.append(motor_currents_at(params, jump.pulse, jump.t_current, t, y))
+        weights.append(landing_taper(jump.t_current,
+                                     [te for te, what in out.events[k] if what == 'attach']))
         # Beyond the end of the run (the command is over) the head holds where it is.
         apex[k] = np.max(np.interp(jump.t_head, t, y[:, 1])) - y0[k, 1]
-    return Simulated(gammas, apex, out.y[:, 0] - y0[:, 0], out.y[:, 1] - y0[:, 1])
+    return Simulated(gammas, currents, weights, apex, out.y[:, 0] - y0[:, 0],
+                     out.y[:, 1] - y0[:, 1])
+
+
+LANDING_TAPER = 0.01  # [s] current residuals are tapered to 0 over this, either side a landing
+
+
+def landing_taper(t: np.ndarray, landings: Sequence[float]) -> np.ndarray:
+    """Weights (L,) of current samples: 0 at a landing, rising linearly to 1 LANDING_TAPER away.
+
+    A landing's impact steps the joint rates and so the damping term of the motor torque;
+    near it a sample's current depends on which side of the impact it falls, which a
+    sub-millisecond shift of the model's landing flips. The taper keeps the residuals
+    continuous in the parameters as the landing moves (docs/calibration.md#the-fit).
+    """
+    w = np.ones(t.size)
+    for te in landings:
+        w = np.minimum(w, np.clip(np.abs(t - te) / LANDING_TAPER, 0.0, 1.0))
+    return w
 
 
 @dataclass
@@ -132,27 +162,52 @@ class JumpResiduals:
     """Residuals of one jump: joint-trace RMS [rad] and head displacement errors [m]."""
 
     source: str
-    joint_rms: float
+    joint_rms: float  # NaN: the jump has no joint traces
     apex_dy: float
     net_dx: float
     net_dy: float
+    current_rms: float = math.nan  # [A] NaN: the jump has no motor currents
 
 
-def joint_angles_at(t_out: np.ndarray, t: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Joint angles (K, 2) at ``t_out`` from a run's steps: cubic Hermite in (gamma, rate).
+def joint_state_at(t_out: np.ndarray, t: np.ndarray, y: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Joint angles and rates (K, 2) at ``t_out`` from a run's steps: cubic Hermite.
 
     The steps are up to milliseconds long; straight lines between them would be off by about
-    a milliradian while the joints accelerate, a bias the size of the encoder noise.
-    At an event (two samples at one time) the later, post-event one is kept.
+    a milliradian while the joints accelerate, a bias the size of the encoder noise. The
+    rates are the Hermite curve's derivative (error O(h^3) against O(h^2) for straight
+    lines between the steps' rates). At an event (two samples at one time) the later,
+    post-event one is kept. Outside the run the last (first) state holds.
     """
     keep = np.append(np.diff(t) > 0.0, True)
     t, y = t[keep], y[keep]
     g, gd = y[:, 3:5] - y[:, 2:4], y[:, 8:10] - y[:, 7:9]
     if t.size < 2:
-        return np.repeat(g[-1:], t_out.size, axis=0)
+        return np.repeat(g[-1:], t_out.size, axis=0), np.repeat(gd[-1:], t_out.size, axis=0)
     spline = CubicHermiteSpline(t, g, gd, axis=0, extrapolate=False)
-    out = spline(np.clip(t_out, t[0], t[-1]))
-    return out
+    tc = np.clip(t_out, t[0], t[-1])
+    return spline(tc), spline(tc, 1)
+
+
+def joint_angles_at(t_out: np.ndarray, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Joint angles (K, 2) at ``t_out`` from a run's steps (:func:`joint_state_at`)."""
+    return joint_state_at(t_out, t, y)[0]
+
+
+def motor_currents_at(params: RobotParams, pulse: Pulse, t_out: np.ndarray, t: np.ndarray,
+                      y: np.ndarray) -> np.ndarray:
+    """Motor currents (K, 2) [A] at local times ``t_out`` of a run: PD torque / k_t.
+
+    The motor torque is a function of the command and the joint state (the PD law clipped
+    to the motor's torque-speed envelope, trident_sim.controller), so it is evaluated at the
+    interpolated state; the current is that torque over the joint-side torque constant, as
+    the firmware and sim_node relate them (MotorState.torque = k_T * current).
+    """
+    if t_out.size == 0:
+        return np.zeros((0, 2))
+    g, gd = joint_state_at(t_out, t, y)
+    gc, wc = PulseCommand(pulse).sample_array(t_out)
+    return pd_torque_array(gc, wc, g, gd, params) / params.k_t
 
 
 def residual_vector(sim: Simulated, jumps: Sequence[MeasuredJump], noise: Noise) -> np.ndarray:
@@ -160,17 +215,46 @@ def residual_vector(sim: Simulated, jumps: Sequence[MeasuredJump], noise: Noise)
     parts = []
     for k, j in enumerate(jumps):
         parts.append(((sim.gamma[k] - j.gamma) / noise.joint).ravel())
+        parts.append(((sim.current[k] - j.current) * sim.current_weight[k][:, None]
+                      / noise.current).ravel())
         parts.append(np.array([sim.apex_dy[k] - j.apex_dy, sim.net_dx[k] - j.net_dx,
                                sim.net_dy[k] - j.net_dy]) / noise.head)
     return np.concatenate(parts)
 
 
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x ** 2))) if x.size else math.nan
+
+
 def per_jump(sim: Simulated, jumps: Sequence[MeasuredJump]) -> list[JumpResiduals]:
     """Return the residuals of each jump, in physical units."""
-    return [JumpResiduals(j.source, float(np.sqrt(np.mean((sim.gamma[k] - j.gamma) ** 2))),
+    return [JumpResiduals(j.source, _rms(sim.gamma[k] - j.gamma),
                           float(sim.apex_dy[k] - j.apex_dy), float(sim.net_dx[k] - j.net_dx),
-                          float(sim.net_dy[k] - j.net_dy))
+                          float(sim.net_dy[k] - j.net_dy), _rms(sim.current[k] - j.current))
             for k, j in enumerate(jumps)]
+
+
+def without_currents(jumps: Sequence[MeasuredJump]) -> list[MeasuredJump]:
+    """Return the jumps with their motor currents left out (a kinematics-only fit)."""
+    return [replace(j, t_current=np.zeros(0), current=np.zeros((0, 2)),
+                    current_rest=np.zeros((0, 2))) for j in jumps]
+
+
+def current_noise(jumps: Sequence[MeasuredJump]) -> float | None:
+    """Estimate the current sensor noise [A]: the pooled scatter at rest before each pulse.
+
+    The robot hangs still for REST_WINDOW before each pulse, the PD law holding it: the
+    current is constant there up to the sensor's noise. Each jump's rest samples are taken
+    about their own mean (a jump's holding current differs), both motors pooled.
+    None if no jump has currents at rest.
+    """
+    ss, dof = 0.0, 0
+    for j in jumps:
+        r = j.current_rest
+        if r.shape[0] >= 2:
+            ss += float(np.sum((r - r.mean(axis=0)) ** 2))
+            dof += 2 * (r.shape[0] - 1)
+    return math.sqrt(ss / dof) if dof else None
 
 
 @dataclass
@@ -232,14 +316,17 @@ def calibrate(base: RobotParams, jumps: Sequence[MeasuredJump], fit: Sequence[st
         raise ParamError(f'{len(jumps)} jumps: the fit needs at least {MIN_JUMPS}')
     x0 = np.array([p.value(base) for p in specs])
     typical = np.array([p.typical for p in specs])
-    lo = np.array([p.lo for p in specs]) / typical
-    hi = np.array([p.hi for p in specs]) / typical
-    u0 = np.clip(x0 / typical, lo, hi)
+    # The search variable u = value / typical + 1: least_squares' first trust region is as
+    # large as the start vector, which would be nearly zero for a one-parameter fit from a
+    # zero start (the packaged slip is 0); the offset makes it at least one typical size.
+    lo = np.array([p.lo for p in specs]) / typical + 1.0
+    hi = np.array([p.hi for p in specs]) / typical + 1.0
+    u0 = np.clip(x0 / typical + 1.0, lo + START_INSIDE, hi - START_INSIDE)
     calls = [0]
 
     def robot(u: np.ndarray) -> RobotParams:
         p = base
-        for spec, value in zip(specs, u * typical, strict=True):
+        for spec, value in zip(specs, (u - 1.0) * typical, strict=True):
             p = spec.apply(p, base, float(value))
         return p
 
@@ -247,14 +334,14 @@ def calibrate(base: RobotParams, jumps: Sequence[MeasuredJump], fit: Sequence[st
         try:
             return simulate_jumps(robot(u), jumps, rtol=rtol, atol=rtol * 1e-3)
         except (FloatingPointError, ParamError) as exc:
-            raise FitError(f'simulation failed at {_describe(specs, u * typical)}: '
+            raise FitError(f'simulation failed at {_describe(specs, (u - 1.0) * typical)}: '
                            f'{exc}') from None
 
     def fun(u: np.ndarray) -> np.ndarray:
         calls[0] += 1
         r = residual_vector(simulate(u), jumps, noise)
         if not np.all(np.isfinite(r)):
-            raise FitError(f'non-finite residuals at {_describe(specs, u * typical)}')
+            raise FitError(f'non-finite residuals at {_describe(specs, (u - 1.0) * typical)}')
         if progress is not None:
             progress(calls[0], 0.5 * float(r @ r))
         return r
@@ -272,23 +359,24 @@ def calibrate(base: RobotParams, jumps: Sequence[MeasuredJump], fit: Sequence[st
                         method='trf')
     if res.status <= 0:
         raise FitError(f'the fit did not converge in {res.nfev} evaluations '
-                       f'({res.message}); at {_describe(specs, res.x * typical)}')
+                       f'({res.message}); at {_describe(specs, (res.x - 1.0) * typical)}')
     m, n = res.fun.size, len(specs)
     if m <= n:
         raise FitError(f'{m} residuals for {n} parameters: record more jumps')
     chi2 = 2.0 * res.cost / (m - n)
-    sizes = [2 * j.t.size + 3 for j in jumps]  # residual_vector's layout per jump
+    sizes = [2 * j.t.size + 2 * j.t_current.size + 3 for j in jumps]  # residual_vector's
     std_u, corr, warnings, flagged = _uncertainty(res.jac, res.fun, sizes,
                                                   [p.name for p in specs])
-    estimate = res.x * typical
+    estimate = (res.x - 1.0) * typical
     params = robot(res.x)
     sim1 = simulate(res.x)
     for k, spec in enumerate(specs):
         if (res.active_mask[k] != 0) and spec.name not in flagged:
             warnings.append(f'{spec.name} ended at its bound {estimate[k]:.6g}: the interval '
                             'ignores the bound')
-    return Calibration([p.name for p in specs], [p.unit for p in specs], x0, estimate,
-                       std_u * typical, corr, warnings, flagged, per_jump(sim0, jumps),
+    return Calibration([p.name for p in specs], [p.unit for p in specs],
+                       (u0 - 1.0) * typical, estimate, std_u * typical, corr, warnings,
+                       flagged, per_jump(sim0, jumps),
                        per_jump(sim1, jumps), 0.5 * float(r0 @ r0), float(res.cost), chi2, m,
                        float(student_t.ppf(0.975, len(jumps) - 1)), calls[0] + 2,
                        time.perf_counter() - started, params, base, sim0, sim1)

@@ -2,32 +2,43 @@
 
 :func:`record_jumps` simulates jumps with the batched integrator and samples them as the
 stack records them: joint angles at the telemetry rate through a 910-count encoder
-plus jitter, and the four head markers at the Vicon rate with noise per coordinate.
-:func:`recording_from_raw` cuts it into jumps with the same code that cuts a bag.
+plus jitter, the motor currents at the same rate with sensor noise, and the four head
+markers at the Vicon rate with noise per coordinate. :func:`recording_from_raw` cuts it
+into jumps with the same code that cuts a bag; :func:`write_nexus_capture` writes it as a
+Vicon Nexus CSV export with its pulse log (docs/calibration.md#nexus-captures).
 """
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
 import math
+import pathlib
 
 import numpy as np
 
 from trident_common.frames import wall_to_world
+from trident_common.names import HEAD_MARKERS
+from trident_common.nexus import NexusDevices, NexusTrajectories, write_nexus
 from trident_common.pulse import Pulse
 from trident_sim.controller import PulseCommand
 from trident_sim.integrator import BatchIntegrator, PulseArrays, rest_state
 from trident_sim.markers import MARKER_RATE, marker_positions_wall
 from trident_sim.params import RobotParams
-from trident_sim.studies.identify import joint_angles_at
+from trident_sim.studies.identify import joint_angles_at, motor_currents_at
 from trident_sim.studies.recordings import (
     Recording,
     head_from_frame,
     jump_from_samples,
+    write_pulse_log,
 )
 
 ENCODER_COUNTS = 910  # per joint revolution, 12 CPR x 75:1 (robot parameter file)
 JOINT_RATE = 200.0  # [Hz] telemetry rate of sim_node's default
+CURRENT_NOISE = 0.015  # [A] std, ACS724 +-5 A carrier with ADC and PWM ripple (assumed)
+# Nexus Devices channels of write_nexus_capture (the lab's Teensy analog outputs)
+ANGLE_CHANNELS = ('Joint 1 Angle', 'Joint 2 Angle')  # [rad]
+CURRENT_CHANNELS = ('Motor 1 Current', 'Motor 2 Current')  # [V] through CURRENT_SENSOR
+CURRENT_SENSOR = 0.4  # [V/A] ACS724LLCTR-05AB sensitivity (firmware README)
 
 
 @dataclass
@@ -40,11 +51,12 @@ class RawRecording:
     gamma: np.ndarray  # (K, 2) [rad] as the encoders report them
     t_marker: np.ndarray  # (F,) [s]
     markers: np.ndarray  # (F, 4, 3) [m] head1..head4 in the world frame
+    current: np.ndarray  # (K, 2) [A] motor currents at t_joint (MotorState.current)
 
 
 def record_jumps(params: RobotParams, pulses: Sequence[Pulse], rng: np.random.Generator, *,
                  joint_noise: float = 0.001, marker_noise: float = 0.0002,
-                 lead_in: float = 0.15) -> RawRecording:
+                 current_noise: float = CURRENT_NOISE, lead_in: float = 0.15) -> RawRecording:
     """Simulate ``pulses`` one after another, each from hanging rest, and sample with noise.
 
     The lab protocol this stands for: the robot is straightened to hang at rest before every
@@ -55,13 +67,15 @@ def record_jumps(params: RobotParams, pulses: Sequence[Pulse], rng: np.random.Ge
 
     :param joint_noise: encoder jitter std [rad], on top of the count quantisation.
     :param marker_noise: marker position noise std per coordinate [m].
+    :param current_noise: current sensor noise std [A]; the current is the model's motor
+        torque / k_t during each pulse's compression and extension, 0 at rest.
     """
     n = len(pulses)
     arrays = PulseArrays(*(np.array([getattr(p, f) for p in pulses], float)
                            for f in ('gamma_max', 'omega_c', 'omega_e')), np.zeros(n))
     out = BatchIntegrator(params, rtol=1e-8, atol=1e-10).run(
         arrays, rest_state(n), mode='climb', record=True)
-    ts, ys, starts = [], [], []
+    ts, ys, starts, windows = [], [], [], []
     t0, head = 0.0, np.zeros(2)
     for k, pulse in enumerate(pulses):
         tr = out.traces[k]
@@ -73,6 +87,8 @@ def record_jumps(params: RobotParams, pulses: Sequence[Pulse], rng: np.random.Ge
         ts += [np.array([t0]), t + t0 + lead_in, np.array([t0 + lead_in + duration])]
         ys += [start[None], y, hold[None]]
         starts.append(t0 + lead_in)
+        windows.append((t0 + lead_in, t0 + lead_in + PulseCommand(pulse).t_extend_end,
+                        tr.t, tr.y))
         t0 += lead_in + duration + 1e-6
         head = hold[0:2]
     t, y = np.concatenate(ts), np.concatenate(ys)
@@ -81,11 +97,17 @@ def record_jumps(params: RobotParams, pulses: Sequence[Pulse], rng: np.random.Ge
     gamma = joint_angles_at(t_joint, t, y)
     count = 2.0 * math.pi / ENCODER_COUNTS
     gamma = np.round((gamma + rng.normal(0.0, joint_noise, gamma.shape)) / count) * count
+    current = np.zeros_like(gamma)
+    for pulse, (a, b, tt, yy) in zip(pulses, windows, strict=True):
+        inside = (t_joint >= a) & (t_joint < b)
+        current[inside] = motor_currents_at(params, pulse, t_joint[inside] - a,
+                                            np.array(tt), np.array(yy))
+    current += rng.normal(0.0, current_noise, current.shape)
     hx, hy, th1 = (np.interp(t_marker, t, y[:, k]) for k in (0, 1, 2))
     wall = np.array([marker_positions_wall(np.array([x, yy]), a)
                      for x, yy, a in zip(hx, hy, th1, strict=True)])
     world = wall_to_world(wall, params.alpha) + rng.normal(0.0, marker_noise, wall.shape)
-    return RawRecording(list(pulses), np.array(starts), t_joint, gamma, t_marker, world)
+    return RawRecording(list(pulses), np.array(starts), t_joint, gamma, t_marker, world, current)
 
 
 def recording_from_raw(raw: RawRecording, params: RobotParams, label: str = 'synthetic'
@@ -96,7 +118,7 @@ def recording_from_raw(raw: RawRecording, params: RobotParams, label: str = 'syn
     jumps, skipped = [], []
     for k, (pulse, t0) in enumerate(zip(raw.pulses, raw.starts, strict=True)):
         jump = jump_from_samples(pulse, raw.t_joint - t0, raw.gamma, raw.t_marker - t0, head,
-                                 th1, f'{label} pulse {k}')
+                                 th1, f'{label} pulse {k}', raw.t_joint - t0, raw.current)
         (skipped if isinstance(jump, str) else jumps).append(jump)
     return Recording(jumps, skipped, [label])
 
@@ -108,3 +130,43 @@ def lab_pulses(n: int, rest_time: float = 0.3) -> list[Pulse]:
              (90, 1000, 500), (90, -1000, 500), (70, 1500, 700), (70, -1500, 700)]
     return [Pulse(g * deg, w * deg, e * deg, rest_time, id=k)
             for k, (g, w, e) in enumerate(kinds[k % len(kinds)] for k in range(n))]
+
+
+def write_nexus_capture(raw: RawRecording, capture: str | pathlib.Path,
+                        pulse_log: str | pathlib.Path | None, *, angles: bool = True,
+                        currents: bool = True, origin_mm: Sequence[float] = (400.0, -300.0,
+                                                                          200.0),
+                        first_frame: int = 1, markers: Sequence[str] = HEAD_MARKERS) -> None:
+    """Write ``raw`` as a Vicon Nexus CSV export (mm) and its pulse log, as a lab has them.
+
+    Frame ``first_frame`` is the recording's t = 0, so capture time (frame / rate) is the
+    recording's time plus ``first_frame / rate``; the pulse log's starts are in capture
+    time. Devices: the joint angles [rad] (``angles``) and the motor currents as the
+    sensors' voltages [V] (``currents``) at the telemetry rate, ``Sub Frame`` the sample
+    within a capture frame (docs/calibration.md#nexus-captures).
+    """
+    rate = MARKER_RATE
+    n = raw.t_marker.size
+    frames = np.arange(n) + first_frame
+    world_mm = raw.markers * 1e3 + np.asarray(origin_mm, float)
+    traj = NexusTrajectories(rate, frames, np.zeros(n, np.int64), list(markers), world_mm,
+                             units='mm', subject='Trident')
+    devices = None
+    if angles or currents:
+        per_frame = int(round(JOINT_RATE / rate))
+        k = np.arange(raw.t_joint.size)
+        cols, chans, units = [], [], []
+        if angles:
+            cols += [raw.gamma[:, 0], raw.gamma[:, 1]]
+            chans += list(ANGLE_CHANNELS)
+            units += ['rad', 'rad']
+        if currents:
+            cols += [raw.current[:, 0] * CURRENT_SENSOR, raw.current[:, 1] * CURRENT_SENSOR]
+            chans += list(CURRENT_CHANNELS)
+            units += ['V', 'V']
+        devices = NexusDevices(JOINT_RATE, k // per_frame + first_frame, k % per_frame, chans,
+                               ['Teensy - Analog'] * len(chans), units,
+                               np.column_stack(cols))
+    write_nexus(capture, traj, devices=devices, decimals=6)
+    if pulse_log is not None:
+        write_pulse_log(pulse_log, raw.pulses, raw.starts + first_frame / rate)
