@@ -47,6 +47,10 @@ def test_two_namespaced_robots_reach_their_own_goals_at_once(processes, make_nod
                                  pulses[ns].append, qos.COMMAND)
     node.create_subscription(TFMessage, names.TF, lambda m: frames.update(
         t.child_frame_id for t in m.transforms), qos.TF)
+    # both start: the one-backend check looks only within each namespace
+    assert spin(executor, lambda: all('bringup: running' in processes.output(p)
+                                      for p in bringups.values()), 90.0), {
+        ns: processes.output(p) for ns, p in bringups.items()}
     for ns in GOALS:
         print(set_motors(True, timeout=40.0, namespace=f'/{ns}'))
     steers = {ns: _steer(ns, goal) for ns, goal in GOALS.items()}  # at the same time

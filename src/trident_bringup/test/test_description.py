@@ -47,7 +47,7 @@ def test_backend_argument_swaps_only_the_backend():
 
 def test_emulator_backend_links_the_pty_where_the_driver_opens_it():
     emu, driver = describe(BringupOptions(backend=Backend.EMULATOR))[:2]
-    assert emu.arguments == ('--link', emulator_port(), '--mocap')
+    assert emu.arguments == ('--link', emulator_port(), '--mocap', '--namespace', '/')
     assert emu.ready_file == emulator_port()
     assert not emu.is_ros_node and emu.ros_arguments() == []
     assert driver.parameters['port'] == emulator_port()
@@ -221,6 +221,7 @@ def test_namespace_puts_every_node_under_it_with_prefixed_frames_and_own_pty():
     framed = {s.executable: s.parameters.get('frame_prefix') for s in ros}
     assert framed['state_publisher'] == framed['mocap_node'] == 'r1/'
     assert specs[0].arguments[1] == emulator_port('/r1') != emulator_port()
+    assert specs[0].arguments[-2:] == ('--namespace', '/r1')  # its Vicon stand-in too
     assert topic(names.HEAD_POSE, '/r1') in published_topics(
         BringupOptions(namespace='r1'))
 

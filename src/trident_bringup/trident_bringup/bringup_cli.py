@@ -1,9 +1,11 @@
 """``bringup --backend sim|robot|emulator [--record]``: the launch file's node set, no ros2 launch.
 
-Starts the processes of :func:`trident_bringup.description.describe`, brings the managed driver
-up (lifecycle configure, activate) and runs until Ctrl-C or SIGTERM; then disables the motors
-(``/trident/enable`` false), takes the driver down (deactivate, cleanup: motors off, port
-closed), stops the nodes and the recorder last, and leaves nothing running.
+Refuses to start when another backend serves ``trident/enable`` in the namespace on the domain
+(:mod:`trident_bringup.backend_check`). Starts the processes of
+:func:`trident_bringup.description.describe`, brings the managed driver up (lifecycle configure,
+activate) and runs until Ctrl-C or SIGTERM; then disables the motors (``trident/enable`` false),
+takes the driver down (deactivate, cleanup: motors off, port closed), stops the nodes and the
+recorder last, and leaves nothing running.
 """
 from __future__ import annotations
 
@@ -11,8 +13,9 @@ import argparse
 import pathlib
 import signal
 import sys
-import threading
+import time
 
+from trident_bringup.backend_check import BackendBusy, HostClaim, PeerCheck
 from trident_bringup.description import (
     LAUNCH_ARGUMENTS,
     BringupOptions,
@@ -22,7 +25,7 @@ from trident_bringup.description import (
 )
 from trident_bringup.launcher import Bringup, LaunchError
 from trident_bringup.lifecycle import LifecycleError, change_state, managed
-from trident_bringup.motors import MotorCommandError, other_backend, set_motors
+from trident_bringup.motors import MotorCommandError, set_motors
 from trident_bringup.readiness import wait_for_subscriber
 
 RECORDER_WAIT = 30.0  # [s] for the recorder to subscribe to every bringup topic
@@ -65,6 +68,42 @@ def take_down(nodes: list[str], namespace: str = '/') -> str:
     return '\n'.join(text)
 
 
+# What acts on the robot or serves trident/enable: started only once the probe found no other
+# backend (a second gait_node would take the other robot's steer goals, a second emulator feed
+# it markers). The others only mirror the robot's own topics while the probe listens.
+ACTING_PACKAGES = frozenset({'trident_sim', 'trident_driver', 'trident_emulator',
+                             'trident_gait'})
+
+
+def start_checked(bringup: Bringup, namespace: str = '/') -> None:
+    """Start ``bringup`` once a probe has found no other backend in ``namespace``.
+
+    The passive nodes start at once; the backend, the emulator and gait_node once the probe has
+    listened its discovery window without seeing a server of ``trident/enable`` (so any server
+    it saw was another's); then returns when our backend's server is the only one
+    (docs/contract.md#one-backend-per-namespace). Until then nothing calls a service of the
+    namespace: an enable or a lifecycle transition would reach the other robot too.
+
+    :raises BackendBusy: another backend serves it; our processes are then stopped WITHOUT the
+        disable call and the lifecycle take-down, which would reach the other robot as well.
+    :raises LaunchError: as :meth:`Bringup.start`.
+    """
+    acting = [s for s in bringup.specs if s.package in ACTING_PACKAGES]
+    peers = PeerCheck(namespace)  # first: its window starts before any process
+    try:
+        bringup.start([s for s in bringup.specs if s not in acting])
+        busy = peers.quiet()
+        if busy is None:
+            bringup.start(acting)
+            busy = peers.verdict()
+    finally:
+        peers.close()
+    if busy is not None:
+        bringup.disable_motors = None
+        bringup.stop()
+        raise BackendBusy(busy)
+
+
 def main(args: list[str] | None = None) -> int:
     """Run the bringup until Ctrl-C / SIGTERM."""
     args_ns = build_parser().parse_args(sys.argv[1:] if args is None else args)
@@ -75,20 +114,27 @@ def main(args: list[str] | None = None) -> int:
         print(f'bringup: {exc}', file=sys.stderr)
         return 2
     ns = options.ros_namespace
-    if (busy := other_backend(namespace=ns)) is not None:
-        print(f'bringup: {busy}', file=sys.stderr)
+    claim = HostClaim(ns)  # held until this process ends (the kernel drops it on any exit)
+    try:
+        claim.acquire()
+    except BackendBusy as exc:
+        print(f'bringup: {exc}', file=sys.stderr)
         return 1
-    stop = threading.Event()
+    # a plain flag: Event.set() in a handler deadlocks when the signal lands inside Event.wait()
+    stop: list[int] = []
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+        signal.signal(sig, lambda signum, _frame: stop.append(signum))
     bringup = Bringup(specs, log_dir=args_ns.log_dir,
                       disable_motors=lambda: take_down(lifecycle_nodes, ns),
                       report=lambda text: print(text, flush=True))
     try:
-        bringup.start()
+        start_checked(bringup, ns)
         for name in lifecycle_nodes:
             print('bringup: lifecycle: ' + change_state(name, ['configure', 'activate']),
                   flush=True)
+    except BackendBusy as exc:  # start_checked stopped our processes, without a disable
+        print(f'bringup: {exc}', file=sys.stderr)
+        return 1
     except (LaunchError, LifecycleError) as exc:
         print(f'bringup: {exc}', file=sys.stderr)
         bringup.stop()
@@ -100,7 +146,8 @@ def main(args: list[str] | None = None) -> int:
               f'bringup: warning: the recorder is not yet on {", ".join(missing)}', flush=True)
     print('bringup: running; Ctrl-C to stop', flush=True)
     reported: set[int] = set()
-    while not stop.wait(0.5):
+    while not stop:
+        time.sleep(0.2)
         for run in bringup.exited():
             if run.process.pid not in reported:
                 reported.add(run.process.pid)
@@ -108,4 +155,5 @@ def main(args: list[str] | None = None) -> int:
                       f'{run.log or "its output above"}', file=sys.stderr, flush=True)
     print('bringup: shutting down', flush=True)
     bringup.stop()
+    claim.release()
     return 0

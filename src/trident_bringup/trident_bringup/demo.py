@@ -14,7 +14,8 @@ import subprocess
 import sys
 import time
 
-from trident_bringup.bringup_cli import RECORDER_WAIT, disable_motors
+from trident_bringup.backend_check import BackendBusy, HostClaim
+from trident_bringup.bringup_cli import RECORDER_WAIT, disable_motors, start_checked
 from trident_bringup.demo_report import plot_jumps, plot_path, read_digest, summary_text
 from trident_bringup.description import (
     Backend,
@@ -24,7 +25,7 @@ from trident_bringup.description import (
     published_topics,
 )
 from trident_bringup.launcher import Bringup, LaunchError, executable_path
-from trident_bringup.motors import MotorCommandError, other_backend, set_motors
+from trident_bringup.motors import MotorCommandError, set_motors
 from trident_bringup.readiness import wait_for_subscriber
 from trident_gait.commander import CommanderError, TridentCommander, describe_result
 from trident_gait.steer_cli import progress_line
@@ -125,8 +126,11 @@ def main(args: list[str] | None = None) -> int:
     except DescriptionError as exc:
         print(f'demo: {exc}', file=sys.stderr)
         return 2
-    if (busy := other_backend()) is not None:
-        print(f'demo: {busy}', file=sys.stderr)
+    claim = HostClaim()  # held until the demo ends
+    try:
+        claim.acquire()
+    except BackendBusy as exc:
+        print(f'demo: {exc}', file=sys.stderr)
         return 1
     say(f'== 1. bringup (logs in {out / "logs"})')
     say(f'$ ros2 run trident_bringup bringup --backend sim --record --bag {bag} '
@@ -136,7 +140,7 @@ def main(args: list[str] | None = None) -> int:
                       report=lambda text: say('  ' + text))
     steer_code, steer_lines = 1, []
     try:
-        bringup.start()
+        start_checked(bringup)  # returns once no other backend serves trident/enable
         missing = wait_for_subscriber('trident_recorder', published_topics(options),
                                       RECORDER_WAIT)
         say(f'  warning: the recorder is not yet on {", ".join(missing)}' if missing
@@ -146,6 +150,9 @@ def main(args: list[str] | None = None) -> int:
         say('  ' + set_motors(True, timeout=30.0))
         say('== 3. steer to the goal around the obstacle')
         steer_code, steer_lines = steer(ns, obstacles, out / 'steer.log')
+    except BackendBusy as exc:  # our nodes are already stopped, without a disable
+        print(f'demo: {exc}', file=sys.stderr)
+        return 1
     except (LaunchError, MotorCommandError) as exc:
         print(f'demo: {exc}', file=sys.stderr)
     except KeyboardInterrupt:

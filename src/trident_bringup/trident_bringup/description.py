@@ -218,9 +218,11 @@ def describe(options: BringupOptions) -> list[NodeSpec]:
         port = options.port or (emulator_port(ns) if options.backend is Backend.EMULATOR
                                 else DEFAULT_PORT)
         if options.backend is Backend.EMULATOR:
-            # --mocap: the emulator also stands in for the Vicon bridge (head markers)
+            # --mocap: the emulator also stands in for the Vicon bridge (head markers), in the
+            # robot's namespace like every node
             specs.append(NodeSpec('trident_emulator', 'teensy_emulator', '',
-                                  arguments=('--link', port, '--mocap'), ready_file=port))
+                                  arguments=('--link', port, '--mocap', '--namespace', ns),
+                                  ready_file=port))
         driver_yaml = share_file('trident_driver', 'config', 'driver.yaml')
         specs.append(NodeSpec('trident_driver', 'driver_node', 'driver_node',
                               (driver_yaml, config), {

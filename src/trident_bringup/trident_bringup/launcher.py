@@ -86,15 +86,15 @@ class Bringup:
         self.report = report
         self.running: list[Running] = []
 
-    def start(self) -> None:
-        """Start every process; on a failure stop those already started.
+    def start(self, specs: Sequence[NodeSpec] | None = None) -> None:
+        """Start every process (or those of ``specs``); on a failure stop all started.
 
         :raises LaunchError: naming the process that could not start.
         """
         if self.log_dir is not None:
             self.log_dir.mkdir(parents=True, exist_ok=True)
         try:
-            for spec in self.specs:
+            for spec in self.specs if specs is None else specs:
                 self._start_one(spec)
         except LaunchError:
             self.stop()
@@ -137,7 +137,9 @@ class Bringup:
                 self.report(f'bringup: {self.disable_motors()}')
             except RuntimeError as exc:  # MotorCommandError: report, stop the nodes anyway
                 self.report(f'bringup: could not disable the motors: {exc}')
-        order = [r for r in reversed(self.running) if not _is_recorder(r)]
+        # reverse description order (gait, mocap, ..., backend, emulator), whatever the start order
+        order = sorted((r for r in self.running if not _is_recorder(r)),
+                       key=lambda r: self.specs.index(r.spec), reverse=True)
         order += [r for r in self.running if _is_recorder(r)]
         for run in order:
             timeout = RECORDER_STOP_TIMEOUT if _is_recorder(run) else STOP_TIMEOUT

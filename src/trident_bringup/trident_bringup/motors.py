@@ -1,8 +1,6 @@
 """Switch the motors through ``trident/enable`` from a tool (a short-lived client node)."""
 from __future__ import annotations
 
-import os
-
 import rclpy
 from rclpy.context import Context
 from rclpy.signals import SignalHandlerOptions
@@ -13,28 +11,6 @@ from trident_common import names
 
 class MotorCommandError(RuntimeError):
     """The backend did not answer, or refused, an enable/disable request."""
-
-
-def other_backend(timeout: float = 5.0, namespace: str = '/') -> str | None:
-    """Return why a new backend must not start: one already serves ``trident/enable`` there.
-
-    Only ``namespace`` counts: robots in other namespaces share the domain without conflict.
-
-    With localhost-only discovery and no multicast on ``lo`` (these machines), probes found a
-    running driver after 0.0-3.0 s (Fast DDS re-announces every 3 s), so 3 s was too short.
-    """
-    context = Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node('trident_backend_probe', context=context, namespace=namespace)
-    service = names.absolute(names.ENABLE, namespace)
-    try:
-        if not node.create_client(SetBool, names.ENABLE).wait_for_service(timeout_sec=timeout):
-            return None
-        return (f'a Trident backend already serves {service} on ROS_DOMAIN_ID='
-                f'{os.environ.get("ROS_DOMAIN_ID", "0")}; stop it or use another domain')
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
 
 
 def set_motors(enabled: bool, timeout: float = 5.0, namespace: str = '/') -> str:

@@ -92,3 +92,39 @@ def test_emulator_mocap_publishes_the_plants_head_markers_at_100_hz_in_wall_time
     proc.terminate()
     assert proc.wait(10) == 0, processes.output(proc)
     assert not link.is_symlink()  # the port vanished with the emulator
+
+
+def test_emulator_mocap_in_a_namespace_feeds_that_robots_mocap_node_only(
+        processes, make_node, executor, spin, tmp_path):
+    from geometry_msgs.msg import PoseStamped
+
+    from trident_common import names
+    from trident_common_ros import qos
+    from trident_msgs.msg import MarkerSet
+
+    node = make_node('emulator_ns_test')
+    executor.add_node(node)
+    root_markers, poses = [], []
+    node.create_subscription(MarkerSet, names.absolute(names.MOCAP_MARKERS), root_markers.append,
+                             qos.TELEMETRY)
+    node.create_subscription(PoseStamped, names.absolute(names.HEAD_POSE, '/r1'), poses.append,
+                             qos.TELEMETRY)
+    emu = processes.start('trident_emulator', 'teensy_emulator', '--link', str(tmp_path / 'tty'),
+                          '--mocap', '--namespace', 'r1')
+    mocap = processes.start('trident_mocap', 'mocap_node', '--ros-args', '-r', '__ns:=/r1',
+                            '-p', 'frame_prefix:=r1/')
+    assert spin(executor, lambda: len(poses) >= 20, 30.0), processes.output(mocap)
+    assert f'MOCAP {names.absolute(names.MOCAP_MARKERS, "/r1")}' in processes.output(emu)
+    assert poses[-1].header.frame_id == names.FRAME_WALL  # shared frame; head is r1/head on TF
+    # the plant hangs at the wall origin: so does the head mocap_node derives from the markers
+    assert abs(poses[-1].pose.position.x) < 1e-6 and abs(poses[-1].pose.position.y) < 1e-6
+    assert not root_markers
+    assert ('teensy_emulator_vicon', '/r1') in node.get_node_names_and_namespaces()
+
+
+def test_emulator_refuses_a_bad_namespace_naming_the_rule(tmp_path):
+    proc = subprocess.run([sys.executable, str(EXE), '--link', str(tmp_path / 'tty'), '--mocap',
+                           '--namespace', 'r1/'], capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 2
+    assert "namespace 'r1/': must not end with /" in proc.stderr
+    assert not (tmp_path / 'tty').exists()

@@ -307,6 +307,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--mocap', action='store_true',
                    help='also publish the head markers at 100 Hz as the Vicon bridge would '
                    '(ROS_DOMAIN_ID from the environment)')
+    p.add_argument('--namespace', default='',
+                   help='ROS namespace of the robot for --mocap (e.g. r1: markers on '
+                   '/r1/trident/mocap/markers)')
     g = p.add_argument_group('fault injection')
     g.add_argument('--drop-rate', type=float, default=0.0, help='probability per byte')
     g.add_argument('--corrupt-rate', type=float, default=0.0, help='bad CRC, per frame')
@@ -335,6 +338,11 @@ def main(args: list[str] | None = None) -> int:
     """Run the emulator until Ctrl-C / SIGTERM."""
     opts = build_parser().parse_args(args)
     try:
+        namespace = names.check_namespace(opts.namespace)
+    except names.NamespaceError as err:
+        print(f'teensy_emulator: {err}', file=sys.stderr)
+        return 2
+    try:
         params = load_params(motor=opts.motor)
     except ParamError as err:
         print(f'teensy_emulator: {err}', file=sys.stderr)
@@ -354,8 +362,8 @@ def main(args: list[str] | None = None) -> int:
     vicon = None
     if opts.mocap:  # before the pty appears, so a ready link means the markers are flowing
         from trident_emulator.emulator_vicon import ViconStandIn  # rclpy only when asked
-        vicon = ViconStandIn()
-        print(f'MOCAP {names.MOCAP_MARKERS}', flush=True)
+        vicon = ViconStandIn(namespace=namespace)
+        print(f'MOCAP {vicon.topic}', flush=True)
     terminal = Terminal(opts.link, opts.attach)
     try:
         terminal.open()

@@ -1,9 +1,12 @@
 """The emulator's stand-in for the Vicon bridge: the plant's head markers on ROS.
 
-On the robot a Vicon bridge publishes ``MarkerSet`` on /trident/mocap/markers. Behind the
+On the robot a Vicon bridge publishes ``MarkerSet`` on ``trident/mocap/markers``. Behind the
 emulator nothing but the emulator sees the plant, so ``teensy_emulator --mocap`` publishes its
-head markers at 100 Hz, stamped with the system clock like the driver's telemetry. Only this
-module of the emulator imports rclpy.
+head markers at 100 Hz, stamped with the system clock like the driver's telemetry. The names are
+relative: with ``--namespace r1`` the node is ``/r1/teensy_emulator_vicon`` and the markers go
+on ``/r1/trident/mocap/markers``, where that robot's ``mocap_node`` reads them. They stay in the
+shared ``world`` frame, as the sim's and a real Vicon's do (docs/frames.md). Only this module of
+the emulator imports rclpy.
 """
 from __future__ import annotations
 
@@ -26,18 +29,25 @@ NODE_NAME = 'teensy_emulator_vicon'
 class ViconStandIn:
     """Captures the plant's head markers every 10 ms of emulator time and publishes them."""
 
-    def __init__(self, config: MarkerConfig = MarkerConfig(), tick: float = 1e-3) -> None:
+    def __init__(self, config: MarkerConfig = MarkerConfig(), tick: float = 1e-3,
+                 namespace: str = '/') -> None:
         # The emulator keeps its own SIGINT/SIGTERM handling (it must close the pty link).
         self._context = rclpy.Context()
         rclpy.init(args=[], context=self._context,
                    signal_handler_options=SignalHandlerOptions.NO)
-        self._node = rclpy.create_node(NODE_NAME, context=self._context)
+        self._node = rclpy.create_node(NODE_NAME, context=self._context,
+                                       namespace=names.check_namespace(namespace))
         self._pub = self._node.create_publisher(MarkerSet, names.MOCAP_MARKERS, qos.TELEMETRY)
         self._source = MarkerSource(config)
         self._builder = MarkerSetBuilder()
         self._ticks_per_frame = round(1.0 / (MARKER_RATE * tick))
         self._ticks = 0
         self._wall_offset = time.time() - time.monotonic()  # [s] monotonic -> system clock
+
+    @property
+    def topic(self) -> str:
+        """The absolute marker topic (in the node's namespace)."""
+        return self._pub.topic_name
 
     def on_tick(self, plant: HybridPlant, due: float) -> None:
         """Call once per firmware tick; ``due`` is the tick's time on ``time.monotonic()``."""
