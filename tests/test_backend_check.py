@@ -68,7 +68,7 @@ def test_backend_started_without_bringup_is_found_over_dds_and_left_enabled(
     out = processes.output(dup)
     assert ('bringup: another Trident backend already serves /r1/trident/enable on '
             f'ROS_DOMAIN_ID={ros_domain}') in out, out
-    assert 'started trident_mocap/mocap_node' in out  # found while the passive nodes start,
+    assert 'started trident_description/visualizer' in out  # found as the passive nodes start,
     assert 'started trident_sim/sim_node' not in out  # before our backend,
     assert 'motors:' not in out and 'running' not in out  # and stopped without a disable
     assert sim.poll() is None

@@ -68,11 +68,12 @@ def take_down(nodes: list[str], namespace: str = '/') -> str:
     return '\n'.join(text)
 
 
-# What acts on the robot or serves trident/enable: started only once the probe found no other
-# backend (a second gait_node would take the other robot's steer goals, a second emulator feed
-# it markers). The others only mirror the robot's own topics while the probe listens.
+# What acts on the robot, serves its services or feeds its controller: started only once the
+# probe found no other backend (a second gait_node would take the other robot's steer goals, a
+# second emulator or mocap_node feed its gait_node markers or head poses). The others (recorder,
+# state_publisher, visualizer) at most mirror the robot's own topics while the probe listens.
 ACTING_PACKAGES = frozenset({'trident_sim', 'trident_driver', 'trident_emulator',
-                             'trident_gait'})
+                             'trident_mocap', 'trident_gait'})
 
 
 def start_checked(bringup: Bringup, namespace: str = '/') -> None:
