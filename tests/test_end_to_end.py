@@ -103,7 +103,9 @@ def steer_and_check_the_bag(processes, tmp_path, proc, sim: bool, goal=(0.0, 0.1
     assert steer.returncode == 0, steer.stdout + steer.stderr
     assert 'steer: reached' in steer.stdout
     second = tool('trident_bringup', 'bringup', '--backend', 'sim')
-    assert second.returncode == 1 and 'already serves /trident/enable' in second.stderr
+    assert second.returncode == 1 and (
+        f'a Trident bringup (pid {proc.pid}) on this host already runs the backend of '
+        '/trident/enable') in second.stderr, second.stderr
     stop_bringup(processes, proc, signal.SIGTERM)
 
     got = bag_messages(tmp_path / 'bag')

@@ -119,7 +119,8 @@ def test_emulator_mocap_in_a_namespace_feeds_that_robots_mocap_node_only(
     # the plant hangs at the wall origin: so does the head mocap_node derives from the markers
     assert abs(poses[-1].pose.position.x) < 1e-6 and abs(poses[-1].pose.position.y) < 1e-6
     assert not root_markers
-    assert ('teensy_emulator_vicon', '/r1') in node.get_node_names_and_namespaces()
+    assert spin(executor, lambda: ('teensy_emulator_vicon', '/r1') in
+                node.get_node_names_and_namespaces(), 20.0)
 
 
 def test_emulator_refuses_a_bad_namespace_naming_the_rule(tmp_path):
