@@ -19,7 +19,7 @@ def spec_action(spec: NodeSpec) -> Node | ExecuteProcess:
     if not spec.is_ros_node:  # the emulator: its installed executable, no `ros2 run` shell
         return ExecuteProcess(cmd=command_line(spec), output='screen', name=spec.executable)
     return Node(package=spec.package, executable=spec.executable, name=spec.name,
-                namespace=spec.namespace,
+                namespace=spec.namespace, remappings=list(spec.remappings),
                 parameters=[*spec.param_files, dict(spec.parameters)],
                 arguments=list(spec.arguments), output='screen')
 

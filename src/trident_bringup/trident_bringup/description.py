@@ -91,6 +91,17 @@ class NodeSpec:
         """Whether the process is a ROS node (takes ``--ros-args``)."""
         return bool(self.name)
 
+    @property
+    def remappings(self) -> tuple[tuple[str, str], ...]:
+        """Return the node's topic remappings: a namespaced robot keeps its own ``/clock``.
+
+        ``/clock`` is global by ROS convention, but each simulated robot runs its own sim: two
+        of them on one domain would each feed every ``use_sim_time`` node both clocks.
+        """
+        if self.namespace == '/':
+            return ()
+        return ((names.CLOCK, f'{self.namespace}{names.CLOCK}'),)
+
     def ros_arguments(self) -> list[str]:
         """Return the ``--ros-args`` part of the command line (as ``ros2 run`` would get it)."""
         if not self.is_ros_node:
@@ -98,6 +109,8 @@ class NodeSpec:
         out = ['--ros-args', '-r', f'__node:={self.name}']
         if self.namespace != '/':
             out += ['-r', f'__ns:={self.namespace}']
+        for source, target in self.remappings:
+            out += ['-r', f'{source}:={target}']
         for path in self.param_files:
             out += ['--params-file', path]
         for key, value in self.parameters.items():

@@ -2,8 +2,9 @@
 
 Names are relative, so every node's endpoints follow its namespace (``bringup --namespace r1``
 puts the robot on ``/r1/joint_states``, ``/r1/trident/steer``, ...). Global by convention stay
-absolute: ``/tf``, ``/tf_static`` (tf2: robots are told apart by ``frame_prefix``), ``/clock``,
-and the external mocap bridges' default inputs. Bags and the ROS graph hold absolute names:
+absolute: ``/tf``, ``/tf_static`` (tf2: robots are told apart by ``frame_prefix``), ``/clock``
+(a namespaced bringup remaps it to ``/NS/clock``: one sim per robot), and the external mocap
+bridges' default inputs. Bags and the ROS graph hold absolute names:
 compare through :func:`absolute`.
 """
 from __future__ import annotations
