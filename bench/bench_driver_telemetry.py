@@ -1,26 +1,36 @@
-"""1 kHz telemetry through a pty: lost frames, write->JointState latency, driver CPU.
+"""1 kHz telemetry through a pty: lost frames, bytes-out->JointState latency, driver CPU.
 
-A writer process plays the firmware (answers HELLO with VERSION, then writes TELEMETRY at
---rate with count1 = frame index) on a real pty. Two readers are measured in the same run:
+A writer process plays the firmware on a pty it owns: it answers HELLO with VERSION, then writes
+TELEMETRY at --rate (count1 = frame index, fw_time_us = the frame's deadline), paced by absolute
+deadlines: when it wakes late it writes the overdue frames at once. It logs, per frame, the
+deadline and the time right after os.write returned (the bytes are in the pty). Three readers
+are measured in the same run, one after the other:
 
 * baseline: a plain process reading the pty with pyserial + the Deframer (no ROS);
+* publish floor: a process publishing the driver's two pre-serialised messages per frame
+  (JointState + MotorState) at --rate with rclpy, to the same subscriber (DDS, no serial);
 * driver: the real ``driver_node`` process, with a subscriber node in this process receiving
   /joint_states over DDS; the frame index is recovered from position[0].
 
-Latency is from just before the writer's os.write to the reader's receipt (CLOCK_MONOTONIC is
-shared by all processes). CPU is the reader process's user+system time over the window.
-Targets (issue 4): 0 lost frames, p99 < 5 ms, driver CPU < 25 % of one core.
+Latency is from the end of the frame's write (publish for the floor) to the subscriber's
+receipt: a writer that wakes late, which a firmware would not, delays the frame's write, not
+its latency. The writer's lateness (end of write - deadline) is reported on its own, and so is
+the latency from just *before* the write (an upper bound, which charges a write preempted
+midway). CLOCK_MONOTONIC is shared by all processes. CPU is the reader process's user+system
+time over the window. Targets (issue 15): 0 lost frames, p99 < 5 ms, driver CPU < 25 % of a core.
 
     python bench/bench_driver_telemetry.py [--seconds 60] [--rate 1000]
 """
 from __future__ import annotations
 
 import argparse
+from array import array
 import math
 import multiprocessing as mp
 import os
 import pathlib
 import random
+import select
 import signal
 import struct
 import subprocess
@@ -34,63 +44,115 @@ import psutil
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 POSITION0 = 52  # byte offset of JointState.position[0] (4-byte CDR header + 48), 2 joints
 WARMUP = 2.0  # [s] after the first JointState, before the measured window opens
+SLOW_WRITE = 1e6  # [ns] a write that took longer than this was preempted inside it
+# Children are spawned, not forked: the parent runs DDS threads once rclpy is up.
+CTX = mp.get_context('spawn')
 
 
-def writer(fd: int, rate: float, seconds: float, wait_hello: bool, conn) -> None:
-    """Play the firmware: VERSION on HELLO, then TELEMETRY frames; send back write times."""
-    import select
+class WriterLog:
+    """Per-frame times of one writer run [ns, CLOCK_MONOTONIC]."""
 
+    def __init__(self, deadline: array, before: array, after: array) -> None:
+        self.deadline = deadline  # when the frame was due (its firmware sample time)
+        self.before = before  # just before its os.write
+        self.after = after  # right after the last os.write of the frame returned
+
+
+def writer(link: str, rate: float, seconds: float, wait_hello: bool, conn) -> None:
+    """Play the firmware on a pty of its own at ``link``; send back a :class:`WriterLog`."""
     from trident_driver.framing import Deframer
     from trident_driver.messages import Hello, Telemetry, Version, encode
 
+    master, slave = os.openpty()
+    tty.setraw(slave)  # the slave stays open: readers come and go without EIO on the master
+    os.symlink(os.ttyname(slave), link)
+    os.set_blocking(master, False)
     deframer = Deframer()
-    os.set_blocking(fd, False)
-
     seq = 0
 
-    def drain() -> bool:
+    def drain(timeout: float = 0.0) -> bool:
         # Answer every HELLO, as the firmware does, so a re-handshake cannot end the run.
         nonlocal seq
         hello = False
-        while select.select([fd], [], [], 0)[0]:
+        while select.select([master], [], [], timeout)[0]:
+            timeout = 0.0
             try:
-                data = os.read(fd, 4096)
+                data = os.read(master, 4096)
             except BlockingIOError:
                 break
             for packet in deframer.feed(data):
                 if packet.msg_type == Hello.TYPE:
                     hello = True
-                    os.write(fd, encode(Version(), seq))
+                    os.write(master, encode(Version(), seq))
                     seq = (seq + 1) & 0xFFFF
         return hello
 
+    conn.send('ready')
     if wait_hello:
-        os.write(fd, b'\x00')
-        while not drain():
-            time.sleep(0.001)
+        os.write(master, b'\x00')
+        while not drain(0.1):
+            pass
+    else:
+        conn.recv()  # go
     n = int(rate * seconds)
-    times = [0] * n
-    period = 1.0 / rate
-    start = time.monotonic() + 0.05
+    period_ns = round(1e9 / rate)
+    deadline, before, after = (array('q', bytes(8 * n)) for _ in range(3))
+    start = time.monotonic_ns() + 50_000_000
     for i in range(n):
-        deadline = start + i * period
-        delay = deadline - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
-        frame = encode(Telemetry(fw_time_us=(i * 1000) & 0xFFFFFFFF, count1=i, count2=-i,
-                                 bus_voltage=11.0, flags=0x10), seq)
+        due = start + i * period_ns
+        frame = memoryview(encode(Telemetry(fw_time_us=(i * period_ns // 1000) & 0xFFFFFFFF,
+                                            count1=i, count2=-i, bus_voltage=11.0, flags=0x10),
+                                  seq))
         seq = (seq + 1) & 0xFFFF
-        times[i] = time.monotonic_ns()
-        view = memoryview(frame)
-        while view:  # non-blocking: a full pty buffer takes part of a frame, or none
+        delay = due - time.monotonic_ns()
+        if delay > 0:  # late: no sleep, the overdue frames go out back to back
+            time.sleep(delay * 1e-9)
+        before[i] = time.monotonic_ns()
+        while frame:  # non-blocking: a full pty buffer takes part of a frame, or none
             try:
-                view = view[os.write(fd, view):]
+                frame = frame[os.write(master, frame):]
             except BlockingIOError:
-                select.select([], [fd], [], 0.1)
+                select.select([], [master], [], 0.1)
+        after[i] = time.monotonic_ns()
+        deadline[i] = due
         if i % 50 == 0:
             drain()
-    conn.send(times)
-    conn.close()
+    conn.send((deadline.tobytes(), before.tobytes(), after.tobytes()))
+    conn.recv()  # close: the reader is done
+    os.unlink(link)
+    os.close(master)
+    os.close(slave)
+
+
+class Writer:
+    """A :func:`writer` process and its pipe."""
+
+    def __init__(self, link: str, rate: float, seconds: float, wait_hello: bool) -> None:
+        self.conn, child = CTX.Pipe()
+        self.proc = CTX.Process(target=writer, args=(link, rate, seconds, wait_hello, child))
+        self.proc.start()
+        assert self.conn.recv() == 'ready'
+
+    def go(self) -> None:
+        """Start writing (a writer that does not wait for HELLO)."""
+        self.conn.send('go')
+
+    def finished(self) -> bool:
+        """Return True once the writer has sent its log."""
+        return self.conn.poll()
+
+    def log(self) -> WriterLog:
+        """Wait for the writer's log (the pty stays open until :meth:`close`)."""
+        deadline, before, after = (array('q', b) for b in self.conn.recv())
+        return WriterLog(deadline, before, after)
+
+    def close(self) -> None:
+        """Let the writer close its pty and end."""
+        if self.proc.is_alive():
+            self.conn.send('close')
+            self.proc.join(10.0)
+        if self.proc.is_alive():
+            self.proc.terminate()
 
 
 def raw_reader(path: str, seconds: float, conn) -> None:
@@ -103,6 +165,7 @@ def raw_reader(path: str, seconds: float, conn) -> None:
     port = serial.Serial(path, timeout=0.05)
     deframer = Deframer()
     got = []
+    conn.send('open')
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         data = port.read(port.in_waiting or 1)
@@ -118,6 +181,56 @@ def raw_reader(path: str, seconds: float, conn) -> None:
     conn.close()
 
 
+def floor_publisher(rate: float, seconds: float, domain: str, conn) -> None:
+    """Publish the driver's two pre-serialised messages per frame; send back publish times.
+
+    The same work the driver's reader thread does per frame after decoding it, with nothing
+    before it: what rclpy publishing costs and how long DDS takes to the subscriber.
+    """
+    os.environ['ROS_DOMAIN_ID'] = domain
+    import rclpy
+    from sensor_msgs.msg import JointState
+
+    from trident_common import names
+    from trident_common_ros import qos
+    from trident_driver import cdr
+    from trident_driver.messages import Version
+    from trident_msgs.msg import MotorState
+
+    rclpy.init()
+    node = rclpy.create_node('bench_publish_floor')
+    joint_pub = node.create_publisher(JointState, names.JOINT_STATES, qos.TELEMETRY)
+    motor_pub = node.create_publisher(MotorState, names.MOTOR_STATE, qos.TELEMETRY)
+    encoder = cdr.JointStateEncoder(names.JOINT_NAMES)
+    scale = 2.0 * math.pi / struct.unpack('<f', struct.pack('<f', Version().counts_per_rev))[0]
+    conn.send('ready')
+    end = time.monotonic() + 30.0
+    while joint_pub.get_subscription_count() < 1 and time.monotonic() < end:
+        time.sleep(0.01)
+    time.sleep(0.5)  # let the subscription's reader settle
+    n = int(rate * seconds)
+    period_ns = round(1e9 / rate)
+    before = array('q', bytes(8 * n))
+    start = time.monotonic_ns() + 10_000_000
+    c0 = time.process_time()
+    t0 = time.monotonic()
+    for i in range(n):
+        delay = start + i * period_ns - time.monotonic_ns()
+        if delay > 0:
+            time.sleep(delay * 1e-9)
+        sec, nanosec = divmod(time.time_ns(), 1_000_000_000)
+        before[i] = time.monotonic_ns()
+        joint_pub.publish(encoder.encode(sec, nanosec, (i * scale, -i * scale), (0.0, 0.0),
+                                         (0.0, 0.0)))
+        motor_pub.publish(cdr.motor_state(sec, nanosec, (0.0, 0.0), (0.0, 0.0), (0.0, 0.0),
+                                          11.0, True, False))
+    cpu = 100.0 * (time.process_time() - c0) / (time.monotonic() - t0)
+    conn.send((before.tobytes(), cpu))
+    conn.recv()  # the subscriber has what it will get
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
 def percentile(values: list[float], q: float) -> float:
     """Return the q-th percentile (nearest rank) of ``values``."""
     if not values:
@@ -126,20 +239,33 @@ def percentile(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, max(0, math.ceil(q / 100.0 * len(ordered)) - 1))]
 
 
-def summarise(name: str, times: list[int], got: list[tuple[int, int]], window: tuple[int, int],
+def summarise(name: str, sent: array, got: list[tuple[int, int]], window: tuple[int, int],
               cpu: float) -> dict[str, float]:
-    """Return and print lost frames, latency percentiles and CPU for one reader."""
+    """Return and print lost frames, latency percentiles [ms] and CPU for one reader.
+
+    :param sent: per frame index, the time [ns] latency is measured from.
+    """
     lo, hi = window
-    sent = set(range(lo, hi))
     received = {i: t for i, t in got if lo <= i < hi}
-    latency = [(t - times[i]) / 1e6 for i, t in received.items()]
-    out = {'frames': len(sent), 'lost': len(sent - set(received)),
+    latency = [(t - sent[i]) / 1e6 for i, t in received.items()]
+    out = {'frames': hi - lo, 'lost': hi - lo - len(received),
            'p50': percentile(latency, 50), 'p99': percentile(latency, 99),
            'max': max(latency) if latency else math.nan, 'cpu': cpu}
-    print(f'{name:>9}: {out["frames"]:6d} frames, lost {out["lost"]:5d}, latency p50 '
+    print(f'{name:>14}: {out["frames"]:6d} frames, lost {out["lost"]:5d}, latency p50 '
           f'{out["p50"]:6.3f} ms, p99 {out["p99"]:6.3f} ms, max {out["max"]:7.3f} ms, '
           f'CPU {out["cpu"]:5.1f} % of a core')
     return out
+
+
+def report_writer(log: WriterLog, window: tuple[int, int]) -> None:
+    """Print the writer's own lateness and preempted writes over ``window``."""
+    lo, hi = window
+    late = [(log.after[i] - log.deadline[i]) / 1e6 for i in range(lo, hi)]
+    slow = sum(log.after[i] - log.before[i] > SLOW_WRITE for i in range(lo, hi))
+    gap = max((log.after[i + 1] - log.after[i] for i in range(lo, hi - 1)), default=0) / 1e6
+    print(f'{"writer":>14}: lateness (end of write - deadline) p50 {percentile(late, 50):.3f} '
+          f'ms, p99 {percentile(late, 99):.3f} ms, max {max(late):.1f} ms; longest gap between '
+          f'two writes {gap:.1f} ms; {slow} writes took > {SLOW_WRITE / 1e6:.0f} ms')
 
 
 def cpu_percent(proc: psutil.Process, t0: float, c0: float) -> float:
@@ -148,91 +274,136 @@ def cpu_percent(proc: psutil.Process, t0: float, c0: float) -> float:
     return 100.0 * (c.user + c.system - c0) / (time.monotonic() - t0)
 
 
-def run_baseline(link: str, master: int, rate: float, seconds: float) -> dict[str, float]:
+def run_baseline(tmp: str, rate: float, seconds: float) -> dict[str, float]:
     """Measure the raw pyserial reader."""
-    rx_parent, rx_child = mp.Pipe(duplex=False)
-    tx_parent, tx_child = mp.Pipe(duplex=False)
-    reader = mp.Process(target=raw_reader, args=(link, seconds + 1.0, rx_child))
+    link = os.path.join(tmp, 'baseline')
+    w = Writer(link, rate, seconds, wait_hello=False)
+    rx_parent, rx_child = CTX.Pipe(duplex=False)
+    reader = CTX.Process(target=raw_reader, args=(link, seconds + 2.0, rx_child))
     reader.start()
-    time.sleep(0.5)
+    assert rx_parent.recv() == 'open'
     proc = psutil.Process(reader.pid)
     c = proc.cpu_times()
     t0, c0 = time.monotonic(), c.user + c.system
-    w = mp.Process(target=writer, args=(master, rate, seconds, False, tx_child))
-    w.start()
-    times = tx_parent.recv()
+    w.go()
+    log = w.log()
     cpu = cpu_percent(proc, t0, c0)
     got = rx_parent.recv()
-    w.join()
     reader.join()
-    return summarise('baseline', times, got, (int(rate * 0.2), len(times)), cpu)
+    w.close()
+    window = (int(rate * 0.2), len(log.after))
+    out = summarise('baseline', log.after, got, window, cpu)
+    report_writer(log, window)
+    return out
 
 
-def run_driver(link: str, master: int, rate: float, seconds: float,
+class Subscriber:
+    """The measuring node in this process: /joint_states (raw CDR) and /diagnostics."""
+
+    def __init__(self, scale: float, events: bool) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.experimental import EventsExecutor
+        from sensor_msgs.msg import JointState
+
+        from trident_common import names
+        from trident_common_ros import qos
+
+        self.scale = scale
+        self.got: list[tuple[int, int]] = []  # (frame index, receive time [ns])
+        self.stamped: list[tuple[int, int]] = []  # (frame index, header.stamp as monotonic)
+        self.diagnostics: dict[str, str] = {}
+        self.node = rclpy.create_node('bench_telemetry')
+        self.node.create_subscription(JointState, names.JOINT_STATES, self._on_joint,
+                                      qos.TELEMETRY, raw=True)
+        self.node.create_subscription(
+            DiagnosticArray, names.DIAGNOSTICS,
+            lambda m: self.diagnostics.update({kv.key: kv.value for s in m.status
+                                               for kv in s.values}),
+            qos.DIAGNOSTICS)
+        # The events executor costs a fraction of the single-threaded one per message: at
+        # 1 kHz on a loaded machine the latter falls behind and the queue (keep-last 1000)
+        # turns into up to a second of latency that is the subscriber's, not the driver's.
+        self.executor = EventsExecutor() if events else SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self._wall_offset = time.time_ns() - time.monotonic_ns()  # system -> CLOCK_MONOTONIC
+        self._checked = False
+
+    def _on_joint(self, raw: bytes) -> None:
+        # raw=True skips deserialisation so the subscriber keeps up at 1 kHz; position[0] sits
+        # at a fixed CDR offset for the 2-joint message (checked against rclpy on the first).
+        now = time.monotonic_ns()
+        position = struct.unpack_from('<d', raw, POSITION0)[0]
+        if not self._checked:
+            from rclpy.serialization import deserialize_message
+            from sensor_msgs.msg import JointState
+            assert deserialize_message(raw, JointState).position[0] == position
+            self._checked = True
+        index = round(position * self.scale / (2.0 * math.pi))
+        self.got.append((index, now))
+        sec, nanosec = struct.unpack_from('<iI', raw, 4)
+        self.stamped.append((index, sec * 1_000_000_000 + nanosec - self._wall_offset))
+
+    def reset(self) -> None:
+        """Forget what was received."""
+        self.got.clear()
+        self.stamped.clear()
+
+    def spin_for(self, seconds: float) -> None:
+        """Spin the executor for ``seconds``."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.05)
+
+
+def run_floor(sub: Subscriber, rate: float, seconds: float) -> dict[str, float]:
+    """Measure rclpy publish -> subscriber for the driver's messages, no serial."""
+    sub.reset()
+    conn, child = CTX.Pipe()
+    total = seconds + WARMUP
+    proc = CTX.Process(target=floor_publisher,
+                       args=(rate, total, os.environ['ROS_DOMAIN_ID'], child))
+    proc.start()
+    assert conn.recv() == 'ready'
+    while not conn.poll():
+        sub.executor.spin_once(timeout_sec=0.05)
+    raw, cpu = conn.recv()
+    sub.spin_for(0.5)
+    conn.send('done')
+    proc.join(10.0)
+    before = array('q', raw)
+    return summarise('publish floor', before, list(sub.got), (int(rate * WARMUP), len(before)),
+                     cpu)
+
+
+def run_driver(sub: Subscriber, tmp: str, rate: float, seconds: float,
                priority: int = 0) -> dict[str, float]:
-    """Measure driver_node + a DDS subscriber."""
-    from diagnostic_msgs.msg import DiagnosticArray
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.serialization import deserialize_message
-    from sensor_msgs.msg import JointState
-
-    from trident_common import names
-    from trident_common_ros import qos
-    from trident_driver.messages import Version
-
-    # the driver converts with the VERSION value, which travels as binary32
-    scale = struct.unpack('<f', struct.pack('<f', Version().counts_per_rev))[0]
+    """Measure driver_node + the DDS subscriber."""
+    sub.reset()
+    link = os.path.join(tmp, 'teensy')
+    total = seconds + WARMUP + 3.0  # discovery and handshake happen inside the stream
+    w = Writer(link, rate, total, wait_hello=True)
     exe = ROOT / 'install' / 'trident_driver' / 'lib' / 'trident_driver' / 'driver_node'
     driver = subprocess.Popen([sys.executable, str(exe), '--ros-args', '-p', f'port:={link}',
                                '-p', f'telemetry_rate:={rate}', '-p',
                                f'reader_priority:={priority}', '-p', 'link_timeout:=2.0',
                                '--log-level', 'warn'],
                               start_new_session=True)
-    rclpy.init()
-    node = rclpy.create_node('bench_telemetry')
-    got: list[tuple[int, int]] = []
-    stamped: list[tuple[int, int]] = []
-    wall_offset = time.time_ns() - time.monotonic_ns()  # system clock -> CLOCK_MONOTONIC
-
-    def on_joint(raw: bytes) -> None:
-        # raw=True skips deserialisation so the subscriber keeps up at 1 kHz; position[0] sits
-        # at a fixed CDR offset for the 2-joint message (checked against rclpy on the first).
-        now = time.monotonic_ns()
-        if not got:
-            assert deserialize_message(raw, JointState).position[0] == \
-                struct.unpack_from('<d', raw, POSITION0)[0]
-        position = struct.unpack_from('<d', raw, POSITION0)[0]
-        index = round(position * scale / (2.0 * math.pi))
-        got.append((index, now))
-        sec, nanosec = struct.unpack_from('<iI', raw, 4)  # header.stamp: the driver's receipt
-        stamped.append((index, sec * 1_000_000_000 + nanosec - wall_offset))
-
-    node.create_subscription(JointState, names.JOINT_STATES, on_joint, qos.TELEMETRY, raw=True)
-    link: dict[str, str] = {}
-    node.create_subscription(
-        DiagnosticArray, names.DIAGNOSTICS,
-        lambda m: link.update({kv.key: kv.value for s in m.status for kv in s.values}),
-        qos.DIAGNOSTICS)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
     if priority > 0:  # the subscriber (this thread) gets the same real-time class
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    tx_parent, tx_child = mp.Pipe(duplex=False)
-    total = seconds + WARMUP + 3.0  # discovery and handshake happen inside the stream
-    w = mp.Process(target=writer, args=(master, rate, total, True, tx_child))
-    w.start()
     proc = psutil.Process(driver.pid)
+    got = sub.got
     window_start = first = None
     window_end = 0
     threads: list[tuple[str, float]] = []
-    subscriber_cpu = math.nan
-    cpu = math.nan
-    t0 = c0 = 0.0
-    deadline = time.monotonic() + total + 20.0
+    subscriber_cpu = cpu = math.nan
+    t0 = c0 = me0 = 0.0
+    load: list[float] = []
+    deadline = time.monotonic() + total + 30.0
     try:
-        while time.monotonic() < deadline and w.is_alive():
-            executor.spin_once(timeout_sec=0.05)
+        while time.monotonic() < deadline and not w.finished():
+            sub.executor.spin_once(timeout_sec=0.05)
             if got and first is None:
                 first = time.monotonic()
             if first is not None and window_start is None and time.monotonic() > first + WARMUP:
@@ -249,36 +420,40 @@ def run_driver(link: str, master: int, rate: float, seconds: float,
                 subscriber_cpu = 100.0 * (time.process_time() - me0) / span
                 threads = sorted(((name, 100.0 * (sec - threads0.get(name, 0.0)) / span)
                                   for name, sec in thread_cpu(driver.pid)), key=lambda x: -x[1])
-        times = tx_parent.recv()
-        end = time.monotonic() + 0.5
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
+                load = list(os.getloadavg())
+        log = w.log()
+        sub.spin_for(0.5)
     finally:
-        w.join()
         driver.send_signal(signal.SIGINT)
         driver.wait(10)
-        node.destroy_node()
-        rclpy.try_shutdown()
+        w.close()
     if window_start is None:
         print('driver: no JointState received', file=sys.stderr)
         sys.exit(1)
     if math.isnan(cpu):
         cpu = cpu_percent(proc, t0, c0) if proc.is_running() else math.nan
-    result = summarise('driver', times, got, (window_start, window_end), cpu)
-    gap = max(b - a for a, b in zip(times[window_start:window_end - 1],
-                                    times[window_start + 1:window_end], strict=True)) / 1e6
-    # A writer (firmware stand-in) starved for longer than link_timeout is a real link loss
-    # for the driver, and the frames during the re-handshake are not published.
-    print(f'   writer: longest gap between two frames {gap:.1f} ms (driver link_timeout 2 s)')
-    # Split: write -> the driver's stamp (pty, reader thread) vs. stamp -> subscriber (DDS).
-    summarise('  stamped', times, stamped, (window_start, window_end), cpu)
-    # Frames the driver itself missed (pty/deframer) vs. frames lost between DDS endpoints.
+    window = (window_start, min(window_end, len(log.after)))
+    result = summarise('driver', log.after, got, window, cpu)
+    summarise('  from before', log.before, got, window, cpu)
+    report_writer(log, window)
+    # The stamps are the firmware's sample times (fw_time_us) in the host clock: stamp -
+    # deadline is the clock fit's estimate of the smallest transport delay, whatever the
+    # writer's lateness or the reader's scheduling.
+    error = sorted((t - log.deadline[i]) / 1e6 for i, t in sub.stamped
+                   if window[0] <= i < window[1])
+    if error:
+        print(f'{"stamp":>14}: header.stamp - firmware sample time p1 {percentile(error, 1):.3f}'
+              f' ms, p50 {percentile(error, 50):.3f} ms, p99 {percentile(error, 99):.3f} ms')
+    d = sub.diagnostics
     print('   driver link diagnostics: ' + ', '.join(
-        f'{k} {link.get(k, "?")}' for k in ('sequence_gaps', 'crc_errors', 'cobs_errors',
-                                            'length_errors', 'reader_scheduling')))
+        f'{k} {d.get(k, "?")}' for k in ('sequence_gaps', 'crc_errors', 'cobs_errors',
+                                         'length_errors', 'handler_errors', 'reader_scheduling',
+                                         'clock_jitter', 'heartbeat_max_gap')))
     print('   driver threads (% of a core): ' + ', '.join(
         f'{name} {pct:.1f}' for name, pct in threads[:5]))
     print(f'   subscriber (this process, rclpy executor): {subscriber_cpu:.1f} % of a core')
+    print('   load average during the window (1, 5, 15 min): '
+          + ' '.join(f'{x:.2f}' for x in load))
     return result
 
 
@@ -300,24 +475,40 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--seconds', type=float, default=60.0, help='measured window [s]')
     parser.add_argument('--rate', type=float, default=1000.0, help='telemetry rate [Hz]')
-    parser.add_argument('--baseline-seconds', type=float, default=10.0)
+    parser.add_argument('--baseline-seconds', type=float, default=10.0,
+                        help='window of the pyserial baseline and of the publish floor [s]')
     parser.add_argument('--reader-priority', type=int, default=0,
                         help='SCHED_FIFO priority for the driver reader thread (its '
                         'reader_priority) and this subscriber, 0 = normal scheduling')
+    parser.add_argument('--subscriber', choices=('events', 'single'), default='events',
+                        help='executor of the measuring subscriber (rclpy EventsExecutor or '
+                        'SingleThreadedExecutor)')
     args = parser.parse_args()
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randrange(101, 200)))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    master, slave = os.openpty()
-    tty.setraw(slave)  # keep the slave open: readers come and go without EIO on the master
+    short = min(args.baseline_seconds, args.seconds)
+    print(f'telemetry {args.rate:.0f} Hz; window {args.seconds:.0f} s (baseline and publish '
+          f'floor {short:.0f} s); subscriber on the {args.subscriber} executor; load average '
+          f'{os.getloadavg()[0]:.2f} at the start')
+    import rclpy
+
+    from trident_driver.messages import Version
+
+    # the driver converts with the VERSION value, which travels as binary32
+    scale = struct.unpack('<f', struct.pack('<f', Version().counts_per_rev))[0]
     with tempfile.TemporaryDirectory() as tmp:
-        link = os.path.join(tmp, 'teensy')
-        os.symlink(os.ttyname(slave), link)
-        print(f'telemetry {args.rate:.0f} Hz through {os.ttyname(slave)}; window '
-              f'{args.seconds:.0f} s (baseline {min(args.baseline_seconds, args.seconds):.0f} s)')
-        base = run_baseline(link, master, args.rate, min(args.baseline_seconds, args.seconds))
-        drv = run_driver(link, master, args.rate, args.seconds, args.reader_priority)
-    print(f'driver/baseline: p50 x{drv["p50"] / base["p50"]:.1f}, '
-          f'p99 x{drv["p99"] / base["p99"]:.1f}, CPU x{drv["cpu"] / max(base["cpu"], 1e-9):.1f}')
+        base = run_baseline(tmp, args.rate, short)
+        rclpy.init()
+        try:
+            sub = Subscriber(scale, args.subscriber == 'events')
+            floor = run_floor(sub, args.rate, short)
+            drv = run_driver(sub, tmp, args.rate, args.seconds, args.reader_priority)
+            sub.node.destroy_node()
+        finally:
+            rclpy.try_shutdown()
+    for name, ref in (('baseline', base), ('publish floor', floor)):
+        print(f'driver/{name}: p50 x{drv["p50"] / ref["p50"]:.1f}, '
+              f'p99 x{drv["p99"] / ref["p99"]:.1f}, CPU x{drv["cpu"] / max(ref["cpu"], 1e-9):.1f}')
     ok = drv['lost'] == 0 and drv['p99'] < 5.0 and drv['cpu'] < 25.0
     print(f'targets (0 lost, p99 < 5 ms, CPU < 25 %): {"met" if ok else "NOT met"}')
     return 0

@@ -18,6 +18,7 @@ import yaml
 from trident_bringup.motors import set_motors
 from trident_common import names
 from trident_common.names import absolute as topic  # bags and the graph: absolute names
+from trident_common.robot import default_robot
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 BACKEND_TOPICS = {topic(n) for n in (names.JOINT_STATES, names.MOTOR_STATE, names.PULSE_STATUS,
@@ -206,6 +207,10 @@ def test_emulator_bringup_steers_to_the_goal_over_a_pty_through_the_driver(
     assert len(sent) >= 2 and done == sent, (tmp_path / 'logs' / 'gait_node.log').read_text()
     gamma1 = [m.position[0] for m in got[topic(names.JOINT_STATES)]]
     assert max(abs(g) for g in gamma1) > 0.5  # the joints really moved
+    # ... and never near the firmware's joint trip (limit + margin): the stops hold them
+    robot = default_robot()
+    worst = max(abs(g) for m in got[topic(names.JOINT_STATES)] for g in m.position)
+    assert worst < robot.joint_limit + 0.5 * robot.joint_trip_margin, math.degrees(worst)
     assert [m.name for m in got[topic(names.JOINT_STATES)][:1]] == [list(names.JOINT_NAMES)]
     assert len(got[topic(names.JUMP_METRICS)]) >= 2  # the mocap node saw the emulated jumps
     assert not link.is_symlink()  # the emulator removed its pty link on the way out

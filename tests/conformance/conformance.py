@@ -514,7 +514,7 @@ def check_fuzz(dev: Device, frames: int, seed: int = 1) -> None:
             stream += f[:rng.randrange(1, len(f) - 1)] + b'\x00'
         dev.seq = (dev.seq + 1) & 0xFFFF
     reference = Deframer()
-    reference.feed(bytes(stream))
+    accepted = reference.feed(bytes(stream))
     # Packets the reference accepts are the ones sent valid, plus random chunks that happen
     # to carry a good CRC (about 1 in 65536); those would get their own reply.
     dev.write(bytes(stream))
@@ -525,6 +525,13 @@ def check_fuzz(dev: Device, frames: int, seed: int = 1) -> None:
     wrong = {seq: nacks.get(seq) for seq, code in expected_nacks.items()
              if nacks.get(seq) != ERROR[code]}
     assert not wrong, f'{len(wrong)} packets without their NACK, e.g. {list(wrong.items())[:5]}'
+    # Every other NACK answers a random chunk that happened to pass the CRC: the replies add
+    # up to the packets the spec's deframer accepts, none more.
+    lucky = len(accepted) - len(expected_nacks)
+    unexpected = [seq for seq in nacks if seq not in expected_nacks]
+    assert lucky >= 0 and len(unexpected) <= lucky, (
+        f'{len(unexpected)} NACKs of packets never sent valid ({lucky} lucky CRCs in the '
+        f'stream), e.g. {unexpected[:5]}')
     after = rx_errors_via_config(dev)
     assert (after - before) % 65536 == reference.errors % 65536, (
         f'rx_errors +{(after - before) % 65536}, the spec says +{reference.errors}')

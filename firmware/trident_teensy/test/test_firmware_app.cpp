@@ -339,11 +339,16 @@ TEST(joint_leaving_its_limit_stops_the_motors_and_logs_which_joint) {
   l.send(Enable{});
   l.send(pulse(2, 90, 500, 500, 0));
   l.tick(10);
-  l.sensors.count[1] = static_cast<int32_t>(-99.5f / 360.0f * kCountsPerRev);  // joint 2 out
+  // into the stop but within the 5 deg trip margin (robot file joint.trip_margin): running
+  l.sensors.count[1] = static_cast<int32_t>(-94.5f / 360.0f * kCountsPerRev);
+  l.tick();
+  CHECK(l.fw.enabled());
+  CHECK((l.fw.flags() & kFlagJointLimit) != 0);
+  l.sensors.count[1] = static_cast<int32_t>(-95.5f / 360.0f * kCountsPerRev);  // joint 2 out
   l.tick();
   CHECK(!l.fw.enabled());
   CHECK(!l.out.drive_enable);
-  CHECK(l.any_log_contains("joint 2 at -99."));
+  CHECK(l.any_log_contains("joint 2 at -95."));
   CHECK(l.any_log_contains("left its limit"));
   CHECK((l.fw.flags() & kFlagJointLimit) != 0);
   CHECK_EQ(l.last<PulseEventMsg>().phase, static_cast<uint8_t>(Phase::kAborted));

@@ -3,7 +3,7 @@
 ``python -m trident_common.firmware_header`` rewrites
 ``firmware/trident_teensy/src/core/robot_params.h``; ``--check`` only compares and exits 1 when
 the committed header is out of date (a test does the same). The header carries the values of
-the installed motor; the firmware's own choices (limit margin, loop period) stay in params.h.
+the installed motor; the firmware's own choices (loop period, bus undervoltage) stay in params.h.
 """
 from __future__ import annotations
 
@@ -39,6 +39,7 @@ def render(robot: Robot) -> str:
         ('kKp', _float(robot.kp), 'N*m/rad', 'control.kp'),
         ('kKd', _float(robot.kd), 'N*m*s/rad', 'control.kd'),
         ('kJointLimit', _float(robot.joint_limit), 'rad', 'joint.limit'),
+        ('kJointTripMargin', _float(robot.joint_trip_margin), 'rad', 'joint.trip_margin'),
         ('kCountsPerRev', _float(robot.counts_per_joint_rev), 'counts/rev',
          f'encoder.counts_per_motor_rev x {motor}.gear_ratio'),
         # for the host program's plant, not the board

@@ -73,6 +73,7 @@ SCHEMA: dict[str, tuple[str, str, _Check | None]] = {
     'link.com': ('-', _NUMBER, _fraction),
     'link.inertia_scale': ('-', _NUMBER, _positive),
     'joint.limit': ('rad', _NUMBER, _joint_limit),
+    'joint.trip_margin': ('rad', _NUMBER, _non_negative),
     'joint.stop.model': ('-', _TEXT, _stop_model),
     'joint.stop.stiffness': ('N*m/rad', _NUMBER, _non_negative),
     'joint.stop.damping': ('N*m*s/rad', _NUMBER, _non_negative),
@@ -170,6 +171,7 @@ class Robot:
 
     link: Link
     joint_limit: float  # [rad] +- range of each joint
+    joint_trip_margin: float  # [rad] firmware: motors off beyond joint_limit + this
     joint_stop: str  # stop model at the limits: 'spring_damper' or 'none'
     stop_stiffness: float  # [N*m/rad]
     stop_damping: float  # [N*m*s/rad]
@@ -403,6 +405,7 @@ def load_robot(overlays: Iterable[Overlay] = (), robot_file: Overlay | None = No
         link=Link(values['link.length'], values['link.mass'], values['link.com'],
                   values['link.inertia_scale']),
         joint_limit=values['joint.limit'],
+        joint_trip_margin=values['joint.trip_margin'],
         joint_stop=values['joint.stop.model'],
         stop_stiffness=values['joint.stop.stiffness'],
         stop_damping=values['joint.stop.damping'],

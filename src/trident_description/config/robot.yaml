@@ -27,6 +27,8 @@ markers:                    # Vicon head markers, rigid on link 1 around the hea
 joint:
   limit:                    # +-90 deg from straight, both joints
     {value: 1.5707963267948966, unit: rad, source: 'paper: hardware range +-90 deg per joint'}
+  trip_margin:              # 5 deg: the firmware disables the motors beyond +-95 deg
+    {value: 0.08726646259971647, unit: rad, source: 'safety choice: above the 91.4 deg worst overshoot into the stops (docs/protocol.md#firmware)'}
   stop:                     # one-sided spring-damper at +-limit (docs/joint_stops_and_slip.md)
     model:                  # 'none' reproduces the model without stops bit for bit
       {value: spring_damper, unit: '-', source: 'model choice: the printed links collide at +-90 deg (docs/joint_stops_and_slip.md)'}

@@ -67,3 +67,18 @@ def test_a_growing_reader_backlog_is_not_taken_for_clock_drift():
     assert abs(fit.stats().drift) <= MAX_DRIFT
     steps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
     assert all(abs(s - 1e-3) < 20e-6 for s in steps)
+
+
+def test_a_stall_in_the_first_bins_does_not_step_the_stamps():
+    """200 ms without a frame 50 ms after the start: 4 of the first 6 bins have no quick one."""
+    fit = ClockFit()
+    samples = []
+    for k in range(1000):
+        arrival = host_of(k * 1000) + 1e-4
+        if 50 <= k < 250:
+            arrival = host_of(250_000) + 1e-4 + (k - 50) * 1e-6  # released together
+        samples.append((k * 1000, arrival))
+    stamps = [fit.stamp(fw, arrival) for fw, arrival in samples]
+    steps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
+    assert all(abs(s - 1e-3) < 50e-6 for s in steps), (min(steps), max(steps))
+    assert fit.stats().resets == 0

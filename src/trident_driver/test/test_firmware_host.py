@@ -248,7 +248,13 @@ def test_fw_host_handshakes_streams_1khz_telemetry_and_runs_a_pulse_with_the_pyt
 
 
 def test_fw_host_answers_every_frame_of_a_flood_it_cannot_keep_up_with(fw_host: FwHost):
-    """The host build reads only what fits its rx ring; the pty holds the rest (no drops)."""
+    """The host build reads only what fits its rx ring; the pty holds the rest (no drops).
+
+    The flood keeps at most ``window`` frames unanswered: their ACKs fit the firmware's 8 KB
+    tx ring (firmware.h kTxRing) however long this reader is descheduled. Without the window
+    a loaded machine starves this process while the firmware answers 70 frames a tick, and the
+    firmware rightly drops replies nobody reads: the reply side is not what is tested here.
+    """
     import os
     import threading
 
@@ -258,17 +264,33 @@ def test_fw_host_answers_every_frame_of_a_flood_it_cannot_keep_up_with(fw_host: 
     peer = PtyPeer(fw_host.pty)
     peer.send(Hello())
     peer.send(Config(telemetry_rate_hz=0, watchdog_ms=250))
-    count = 6000  # 84 kB of GAINS: ~80 ticks of a full rx ring, far beyond the pty buffer
-    flood = b''.join(encode(Gains(1.0, 0.1), seq % 256) for seq in range(count))
+    count = 6000  # 84 kB of GAINS: ~80 ticks of a full rx ring
+    frames = [encode(Gains(1.0, 0.1), seq % 256) for seq in range(count)]
+    window = 4096 // len(encode(Ack(MsgType.GAINS, 255), 255))  # half the tx ring of ACKs
+    chunk = 100
+    assert window * len(frames[0]) > 5 * 1024  # a window is 6 KB, 6x the 1 KB rx ring
     fd = os.open(fw_host.pty, os.O_RDWR | os.O_NOCTTY)
-    writer = threading.Thread(target=os.write, args=(fd, flood), daemon=True)
-    writer.start()  # blocks whenever the pty is full, as USB flow control would
-    deframer, acks = Deframer(), []
-    deadline = time.monotonic() + 30.0
+    answered = threading.Condition()
+    acks: list[Ack] = []
+
+    def flood() -> None:
+        for start in range(0, count, chunk):
+            with answered:
+                if not answered.wait_for(lambda s=start: s + chunk - len(acks) <= window, 30.0):
+                    return
+            os.write(fd, b''.join(frames[start:start + chunk]))  # blocks while the pty is full
+
+    writer = threading.Thread(target=flood, daemon=True)
+    writer.start()
+    deframer = Deframer()
+    deadline = time.monotonic() + 60.0
     while len(acks) < count and time.monotonic() < deadline:
         if select.select([fd], [], [], 0.2)[0]:
-            acks += [m for m in map(decode, deframer.feed(os.read(fd, 65536)))
-                     if isinstance(m, Ack) and m.acked_type == MsgType.GAINS]
+            new = [m for m in map(decode, deframer.feed(os.read(fd, 65536)))
+                   if isinstance(m, Ack) and m.acked_type == MsgType.GAINS]
+            with answered:
+                acks += new
+                answered.notify()
     writer.join(5.0)
     os.close(fd)
     assert len(acks) == count, fw_host.output()
@@ -378,7 +400,7 @@ def test_driver_node_on_the_firmware_runs_a_pulse_and_reports_watchdog_estop_and
     assert spin(executor, lambda: not motors[-1].enabled, 2.0), why()
     assert spin(executor, lambda: joints[-1][1].position[1] < -95 * DEG, 1.0), why()
     said = re.compile(r'firmware: joint 2 at -100\.\d deg left its limit '
-                      r'\(trip at \+-99\.0 deg\): motors disabled')
+                      r'\(trip at \+-95\.0 deg\): motors disabled')
     assert spin(executor, lambda: said.search(processes.output(driver)), 2.0), why()
     response = call_enable(True)
     assert not response.success  # refused while the joint is out

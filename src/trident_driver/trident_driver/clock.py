@@ -128,14 +128,19 @@ class ClockFit:
         """Fit the window's lower envelope: a line through the bin minima, twice.
 
         The second pass keeps the lower half of them: a bin spent in a stall has no quick frame.
+        With fewer than 6 bins (the first 0.3 s) the lowest bin alone is the offset: one stall
+        among 2-5 bins would drag a mean beyond ``resync``.
         """
         points = list(self._bins)
+        if len(points) < 6:
+            ref, offset = min(points, key=lambda p: p[1])
+            self._ref, self._fit_offset, self._drift = ref, offset, 0.0
+            return
         ref, offset, slope = _line(points)
-        if len(points) >= 6:
-            residuals = sorted(lag - offset - slope * (t - ref) for t, lag in points)
-            cut = residuals[len(residuals) // 2]
-            ref, offset, slope = _line([(t, lag) for t, lag in points
-                                        if lag - offset - slope * (t - ref) <= cut])
+        residuals = sorted(lag - offset - slope * (t - ref) for t, lag in points)
+        cut = residuals[len(residuals) // 2]
+        ref, offset, slope = _line([(t, lag) for t, lag in points
+                                    if lag - offset - slope * (t - ref) <= cut])
         self._ref, self._fit_offset, self._drift = ref, offset, max(-MAX_DRIFT,
                                                                   min(MAX_DRIFT, slope))
 

@@ -397,9 +397,12 @@ def test_joint_states_are_stamped_by_the_firmware_clock_through_bursty_delivery(
     arrivals = [t for t, _ in window]
     gaps = [b - a for a, b in zip(arrivals, arrivals[1:], strict=False)]
     assert max(gaps) > 3e-3  # delivery really is bursty ...
-    # ... the stamps are not: each step is the firmware's 1 ms +- 50 us, or a whole number of
-    # them where this probe's executor fell behind and DDS (keep-last) replaced samples.
-    off = [s for s in steps if round(s / 1e-3) < 1 or abs(s - round(s / 1e-3) * 1e-3) > 50e-6]
+    # ... the stamps are not: each step is the firmware's 1 ms +- 50 us, or n of them (n ms
+    # +- n * 50 us) where this probe's executor fell behind and DDS (keep-last) replaced
+    # samples: the frames in between were stamped too, each within its own 50 us (the clock
+    # fit slews by at most 10 us a frame).
+    off = [s for s in steps
+           if round(s / 1e-3) < 1 or abs(s - round(s / 1e-3) * 1e-3) > round(s / 1e-3) * 50e-6]
     assert not off, (len(off), off[:10], rig.logs())
     assert sum(abs(s - 1e-3) <= 50e-6 for s in steps) > 0.5 * len(steps)
     values = rig.wait_diag(lambda v: float(v['clock_jitter']) > 0.0)

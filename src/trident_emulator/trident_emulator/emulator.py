@@ -156,8 +156,10 @@ class Emulator:
             select.select([], [self.terminal.fd] if want_write else [], [], timeout)
             now = time.monotonic()
             if now - next_tick > OVERRUN:
+                # Skip the missed ticks whole: the firmware clock stays on its 1 ms grid (a
+                # jump of n ms, as when a board misses ticks), never a fraction of a tick.
                 self.overruns += 1
-                next_tick = now
+                next_tick += (now - next_tick) // TICK * TICK
             while now >= next_tick and self.running:
                 if not stalled:
                     self._feed()

@@ -23,12 +23,12 @@ struct ControlParams {
   float kp = robot::kKp;                    // [N*m/rad]
   float kd = robot::kKd;                    // [N*m*s/rad]
   float joint_limit = robot::kJointLimit;   // [rad], +- hardware range
-  // A joint this far beyond the limit has left it: motors off. Covers PD overshoot at a 90 deg
-  // pulse, short of the mechanical stop (100 deg). A trip inside an overshoot makes it worse: the
-  // motors coast, and the PD no longer brakes. On the trident_sim plant (trident_emulator, this
-  // core) the paper's vertical regime (90 deg, 1000 deg/s) overshoots to 98.3 deg; 5 deg tripped
-  // it, and the joint coasted on to 120 deg.
-  float limit_margin = 9.0f * kPi / 180.0f;  // [rad]
+  // A joint this far beyond the limit has left it: motors off (robot file joint.trip_margin,
+  // docs/protocol.md#firmware). The links collide at the limit, so a sound joint stays within the
+  // stop's penetration (91.4 deg at the paper's vertical regime on the trident_sim plant); a trip
+  // means a broken stop or a slipped encoder, and it must not fire inside a normal overshoot,
+  // where cutting the motors would also cut the PD's braking.
+  float limit_margin = robot::kJointTripMargin;  // [rad]
   float min_bus_voltage = 6.0f;    // [V], below this nothing is driven (3S LiPo is 9.0-12.6 V)
 };
 

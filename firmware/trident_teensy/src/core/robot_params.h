@@ -17,6 +17,7 @@ constexpr float kSupplyVoltage = 11.0f;  // [V] supply.voltage
 constexpr float kKp = 1.0f;  // [N*m/rad] control.kp
 constexpr float kKd = 0.1f;  // [N*m*s/rad] control.kd
 constexpr float kJointLimit = 1.57079633f;  // [rad] joint.limit
+constexpr float kJointTripMargin = 0.0872664626f;  // [rad] joint.trip_margin
 constexpr float kCountsPerRev = 909.72f;  // [counts/rev] encoder.counts_per_motor_rev x motor.presets.75:1.gear_ratio
 constexpr float kLinkLength = 0.182f;  // [m] link.length
 constexpr float kLinkMass = 0.054f;  // [kg] link.mass
