@@ -2,7 +2,8 @@
 
 A writer process plays the firmware on a pty it owns: it answers HELLO with VERSION, then writes
 TELEMETRY at --rate (count1 = frame index, fw_time_us = the frame's deadline), paced by absolute
-deadlines: when it wakes late it writes the overdue frames at once. It logs, per frame, the
+deadlines: when it wakes late it writes the overdue frames at twice the rate until it is on
+schedule again (not at once: see writer()). It logs, per frame, the
 deadline and the time right after os.write returned (the bytes are in the pty). Three readers
 are measured in the same run, one after the other:
 
@@ -59,16 +60,35 @@ class WriterLog:
 
 
 def writer(link: str, rate: float, seconds: float, wait_hello: bool, conn) -> None:
-    """Play the firmware on a pty of its own at ``link``; send back a :class:`WriterLog`."""
+    """Play the firmware on a pty of its own at ``link``; send back a :class:`WriterLog`.
+
+    The firmware runs on its own microcontroller, beside the host's load: this stand-in takes
+    SCHED_FIFO 10 where it may (else nice -10, else normal; reported), and its frames are
+    encoded before the stream starts, so the loop is a sleep and a write.
+    """
     from trident_driver.framing import Deframer
     from trident_driver.messages import Hello, Telemetry, Version, encode
 
+    scheduling = 'normal'
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+        scheduling = 'SCHED_FIFO 10'
+    except OSError:
+        try:
+            os.nice(-10)
+            scheduling = 'nice -10'
+        except OSError:
+            pass
+    n = int(rate * seconds)
+    frames = [encode(Telemetry(fw_time_us=round(i * 1e6 / rate) & 0xFFFFFFFF, count1=i,
+                               count2=-i, bus_voltage=11.0, flags=0x10), (i + 1) & 0xFFFF)
+              for i in range(n)]
     master, slave = os.openpty()
     tty.setraw(slave)  # the slave stays open: readers come and go without EIO on the master
     os.symlink(os.ttyname(slave), link)
     os.set_blocking(master, False)
     deframer = Deframer()
-    seq = 0
+    seq = 0  # VERSION replies; the stream's frames carry 1, 2, ... (a VERSION mid-stream is rare)
 
     def drain(timeout: float = 0.0) -> bool:
         # Answer every HELLO, as the firmware does, so a re-handshake cannot end the run.
@@ -87,25 +107,26 @@ def writer(link: str, rate: float, seconds: float, wait_hello: bool, conn) -> No
                     seq = (seq + 1) & 0xFFFF
         return hello
 
-    conn.send('ready')
+    conn.send(scheduling)
     if wait_hello:
         os.write(master, b'\x00')
         while not drain(0.1):
             pass
     else:
         conn.recv()  # go
-    n = int(rate * seconds)
     period_ns = round(1e9 / rate)
     deadline, before, after = (array('q', bytes(8 * n)) for _ in range(3))
     start = time.monotonic_ns() + 50_000_000
+    last = 0
     for i in range(n):
-        due = start + i * period_ns
-        frame = memoryview(encode(Telemetry(fw_time_us=(i * period_ns // 1000) & 0xFFFFFFFF,
-                                            count1=i, count2=-i, bus_voltage=11.0, flags=0x10),
-                                  seq))
-        seq = (seq + 1) & 0xFFFF
-        delay = due - time.monotonic_ns()
-        if delay > 0:  # late: no sleep, the overdue frames go out back to back
+        due = start + round(i * 1e9 / rate)
+        frame = memoryview(frames[i])
+        # Late (this process was descheduled): the overdue frames go out at twice the rate
+        # until it is back on schedule, not all at once. A burst of a second's frames would
+        # bury the reader under a backlog that is the writer's doing (a firmware's tx ring
+        # holds 140 ms); at 2x the reader has the same slack as on schedule.
+        delay = max(due, last + period_ns // 2) - time.monotonic_ns()
+        if delay > 0:
             time.sleep(delay * 1e-9)
         before[i] = time.monotonic_ns()
         while frame:  # non-blocking: a full pty buffer takes part of a frame, or none
@@ -113,7 +134,7 @@ def writer(link: str, rate: float, seconds: float, wait_hello: bool, conn) -> No
                 frame = frame[os.write(master, frame):]
             except BlockingIOError:
                 select.select([], [master], [], 0.1)
-        after[i] = time.monotonic_ns()
+        after[i] = last = time.monotonic_ns()
         deadline[i] = due
         if i % 50 == 0:
             drain()
@@ -131,7 +152,7 @@ class Writer:
         self.conn, child = CTX.Pipe()
         self.proc = CTX.Process(target=writer, args=(link, rate, seconds, wait_hello, child))
         self.proc.start()
-        assert self.conn.recv() == 'ready'
+        self.scheduling = self.conn.recv()
 
     def go(self) -> None:
         """Start writing (a writer that does not wait for HELLO)."""
@@ -257,7 +278,7 @@ def summarise(name: str, sent: array, got: list[tuple[int, int]], window: tuple[
     return out
 
 
-def report_writer(log: WriterLog, window: tuple[int, int]) -> None:
+def report_writer(log: WriterLog, window: tuple[int, int], scheduling: str) -> None:
     """Print the writer's own lateness and preempted writes over ``window``."""
     lo, hi = window
     late = [(log.after[i] - log.deadline[i]) / 1e6 for i in range(lo, hi)]
@@ -265,7 +286,7 @@ def report_writer(log: WriterLog, window: tuple[int, int]) -> None:
     gap = max((log.after[i + 1] - log.after[i] for i in range(lo, hi - 1)), default=0) / 1e6
     print(f'{"writer":>14}: lateness (end of write - deadline) p50 {percentile(late, 50):.3f} '
           f'ms, p99 {percentile(late, 99):.3f} ms, max {max(late):.1f} ms; longest gap between '
-          f'two writes {gap:.1f} ms; {slow} writes took > {SLOW_WRITE / 1e6:.0f} ms')
+          f'two writes {gap:.1f} ms; {slow} writes took > {SLOW_WRITE / 1e6:.0f} ms; {scheduling}')
 
 
 def cpu_percent(proc: psutil.Process, t0: float, c0: float) -> float:
@@ -293,7 +314,7 @@ def run_baseline(tmp: str, rate: float, seconds: float) -> dict[str, float]:
     w.close()
     window = (int(rate * 0.2), len(log.after))
     out = summarise('baseline', log.after, got, window, cpu)
-    report_writer(log, window)
+    report_writer(log, window, w.scheduling)
     return out
 
 
@@ -319,9 +340,8 @@ class Subscriber:
                                       qos.TELEMETRY, raw=True)
         self.node.create_subscription(
             DiagnosticArray, names.DIAGNOSTICS,
-            lambda m: self.diagnostics.update({kv.key: kv.value for s in m.status
-                                               for kv in s.values}),
-            qos.DIAGNOSTICS)
+            self._on_diagnostics, qos.DIAGNOSTICS)
+        self.handling: list[tuple[float, float, int]] = []  # (time, read->published, batch)
         # The events executor costs a fraction of the single-threaded one per message: at
         # 1 kHz on a loaded machine the latter falls behind and the queue (keep-last 1000)
         # turns into up to a second of latency that is the subscriber's, not the driver's.
@@ -329,6 +349,13 @@ class Subscriber:
         self.executor.add_node(self.node)
         self._wall_offset = time.time_ns() - time.monotonic_ns()  # system -> CLOCK_MONOTONIC
         self._checked = False
+
+    def _on_diagnostics(self, msg) -> None:
+        self.diagnostics.update({kv.key: kv.value for s in msg.status for kv in s.values})
+        if 'read_to_published_max' in self.diagnostics:
+            self.handling.append((time.monotonic(),
+                                  float(self.diagnostics['read_to_published_max']),
+                                  int(self.diagnostics['read_batch_max'])))
 
     def _on_joint(self, raw: bytes) -> None:
         # raw=True skips deserialisation so the subscriber keeps up at 1 kHz; position[0] sits
@@ -349,6 +376,7 @@ class Subscriber:
         """Forget what was received."""
         self.got.clear()
         self.stamped.clear()
+        self.handling.clear()
 
     def spin_for(self, seconds: float) -> None:
         """Spin the executor for ``seconds``."""
@@ -435,7 +463,7 @@ def run_driver(sub: Subscriber, tmp: str, rate: float, seconds: float,
     window = (window_start, min(window_end, len(log.after)))
     result = summarise('driver', log.after, got, window, cpu)
     summarise('  from before', log.before, got, window, cpu)
-    report_writer(log, window)
+    report_writer(log, window, w.scheduling)
     # The stamps are the firmware's sample times (fw_time_us) in the host clock: stamp -
     # deadline is the clock fit's estimate of the smallest transport delay, whatever the
     # writer's lateness or the reader's scheduling.
@@ -444,6 +472,14 @@ def run_driver(sub: Subscriber, tmp: str, rate: float, seconds: float,
     if error:
         print(f'{"stamp":>14}: header.stamp - firmware sample time p1 {percentile(error, 1):.3f}'
               f' ms, p50 {percentile(error, 50):.3f} ms, p99 {percentile(error, 99):.3f} ms')
+    # The driver's own share: read of the port -> its telemetry published (1 s maxima).
+    inside = [(h, b) for t, h, b in sub.handling if t0 + 1.0 <= t <= t0 + seconds]
+    if inside:
+        print(f'{"driver inside":>14}: read -> published, max per second: median '
+              f'{1e3 * percentile([h for h, _ in inside], 50):.3f} ms, worst '
+              f'{1e3 * max(h for h, _ in inside):.3f} ms; packets per read, max per second: '
+              f'median {percentile([b for _, b in inside], 50)}, worst '
+              f'{max(b for _, b in inside)}')
     d = sub.diagnostics
     print('   driver link diagnostics: ' + ', '.join(
         f'{k} {d.get(k, "?")}' for k in ('sequence_gaps', 'crc_errors', 'cobs_errors',

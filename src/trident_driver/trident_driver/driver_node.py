@@ -134,6 +134,8 @@ class DriverNode(LifecycleNode):
         self._clock_fit = ClockFit()  # firmware clock -> time.monotonic(), reader thread only
         self._ros_offset = self._ros_minus_monotonic()  # [ns] node clock - time.monotonic()
         self._last_handler_error = ''
+        self._handling_max = 0.0  # [s] longest read -> handled, since the last diagnostics
+        self._batch_max = 0  # most packets in one read, since the last diagnostics
         self._joint_pub = self.create_publisher(JointState, names.JOINT_STATES, qos.TELEMETRY)
         self._motor_pub = self.create_publisher(MotorState, names.MOTOR_STATE, qos.TELEMETRY)
         self._status_pub = self.create_publisher(PulseStatus, names.PULSE_STATUS, qos.COMMAND)
@@ -308,7 +310,11 @@ class DriverNode(LifecycleNode):
                     wake = True
             # The heartbeat rides on the telemetry stream too: a starved executor (its timer
             # is the other sender) must not let the firmware's 250 ms watchdog trip.
-            beat = self._session.heartbeat(time.monotonic())
+            done = time.monotonic()
+            beat = self._session.heartbeat(done)
+            # read -> the batch's last packet handled (published): the driver's own latency
+            self._handling_max = max(self._handling_max, done - now)
+            self._batch_max = max(self._batch_max, len(packets))
         if beat:
             try:
                 self._transport.write(beat, timeout=0.0)  # never block the reader
@@ -661,6 +667,8 @@ class DriverNode(LifecycleNode):
         with self._lock:
             clock = self._clock_fit.stats()
             heartbeat_gap, self._session.heartbeat_max_gap = self._session.heartbeat_max_gap, 0.0
+            handling, self._handling_max = self._handling_max, 0.0
+            batch, self._batch_max = self._batch_max, 0
         stats, framing = self._session.stats, self._transport.deframer.stats
         t0, n0 = self._telemetry_mark
         self._telemetry_rate = (stats.telemetry - n0) / max(now - t0, 1e-9)
@@ -691,6 +699,7 @@ class DriverNode(LifecycleNode):
             'reader_scheduling': self._transport.priority_status,
             'handler_errors': self._handler_errors,
             'heartbeat_max_gap': f'{heartbeat_gap:.3f}',
+            'read_to_published_max': f'{handling:.6f}', 'read_batch_max': batch,
             'clock_offset': f'{clock.offset:.6f}', 'clock_drift_ppm': f'{clock.drift * 1e6:.2f}',
             'clock_jitter': f'{clock.jitter:.6f}', 'clock_delay': f'{clock.delay:.6f}',
             'clock_resets': clock.resets,
