@@ -340,10 +340,16 @@ def test_driver_node_on_the_firmware_runs_a_pulse_and_reports_watchdog_estop_and
     assert spin(executor, lambda: len(joints) > 200 and motors, 20.0), why()
     assert list(joints[-1][1].name) == list(names.JOINT_NAMES)
     assert not motors[-1].enabled
-    t0, n0 = joints[-1][0], len(joints)
-    spin(executor, lambda: False, 1.0)
-    rate = (len(joints) - n0) / (joints[-1][0] - t0)
-    assert 300.0 < rate < 700.0  # telemetry_rate 500 Hz, set in the firmware by the driver
+    n0 = len(joints)
+    assert spin(executor, lambda: len(joints) > n0 + 300, 20.0), why()
+
+    def stamp(m: JointState) -> float:
+        return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+
+    # counted over the firmware-clock stamps, not this probe's receipt (which a loaded machine
+    # delays): telemetry_rate 500 Hz, set in the firmware by the driver
+    rate = (len(joints) - n0) / (stamp(joints[-1][1]) - stamp(joints[n0 - 1][1]))
+    assert 300.0 < rate < 700.0, rate
 
     response = call_enable(True)
     assert response.success, response.message + why()
@@ -395,9 +401,16 @@ def test_driver_node_on_the_firmware_runs_a_pulse_and_reports_watchdog_estop_and
     assert response.success, response.message + why()
     assert spin(executor, lambda: motors[-1].enabled and not motors[-1].estop, 2.0), why()
 
-    # a joint forced out of its limit: motors off, and the firmware says which joint and where
+    # a joint forced out of its limit during a pulse: motors off, the pulse aborted with reason
+    # JOINT_LIMIT, and the firmware says which joint and where
+    pulses.publish(GaitPulse(id=9, gamma_max=20 * DEG, omega_c=200 * DEG, omega_e=200 * DEG,
+                             rest_time=5.0))
+    assert spin(executor, lambda: PulseStatus.RESTING in states(9), 3.0), why()
     fw_host.proc.send_signal(signal.SIGUSR2)
     assert spin(executor, lambda: not motors[-1].enabled, 2.0), why()
+    assert spin(executor, lambda: PulseStatus.ABORTED in states(9), 2.0), why()
+    aborted = [s for s in statuses if s.id == 9 and s.state == PulseStatus.ABORTED][0]
+    assert aborted.reason == 'a joint left its limit (firmware trip)', aborted.reason
     assert spin(executor, lambda: joints[-1][1].position[1] < -95 * DEG, 1.0), why()
     said = re.compile(r'firmware: joint 2 at -100\.\d deg left its limit '
                       r'\(trip at \+-95\.0 deg\): motors disabled')

@@ -390,7 +390,8 @@ def test_joint_states_are_stamped_by_the_firmware_clock_through_bursty_delivery(
     rig.wait_joints()
     rig.idle(1.0)  # the fit's first bins
     start = len(rig.joints)
-    assert rig.wait(lambda: len(rig.joints) > start + 1500, 20.0), rig.logs()
+    # a condition, not a pace: 1.5 s of telemetry, however slowly a loaded machine delivers it
+    assert rig.wait(lambda: len(rig.joints) > start + 1500, 60.0), rig.logs()
     window = rig.joints[start:start + 1500]
     stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in window]
     steps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
