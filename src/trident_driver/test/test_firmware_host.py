@@ -248,7 +248,13 @@ def test_fw_host_handshakes_streams_1khz_telemetry_and_runs_a_pulse_with_the_pyt
 
 
 def test_fw_host_answers_every_frame_of_a_flood_it_cannot_keep_up_with(fw_host: FwHost):
-    """The host build reads only what fits its rx ring; the pty holds the rest (no drops)."""
+    """The host build reads only what fits its rx ring; the pty holds the rest (no drops).
+
+    The flood keeps at most ``window`` frames unanswered: their ACKs fit the firmware's 8 KB
+    tx ring (firmware.h kTxRing) however long this reader is descheduled. Without the window
+    a loaded machine starves this process while the firmware answers 70 frames a tick, and the
+    firmware rightly drops replies nobody reads: the reply side is not what is tested here.
+    """
     import os
     import threading
 
@@ -258,17 +264,33 @@ def test_fw_host_answers_every_frame_of_a_flood_it_cannot_keep_up_with(fw_host: 
     peer = PtyPeer(fw_host.pty)
     peer.send(Hello())
     peer.send(Config(telemetry_rate_hz=0, watchdog_ms=250))
-    count = 6000  # 84 kB of GAINS: ~80 ticks of a full rx ring, far beyond the pty buffer
-    flood = b''.join(encode(Gains(1.0, 0.1), seq % 256) for seq in range(count))
+    count = 6000  # 84 kB of GAINS: ~80 ticks of a full rx ring
+    frames = [encode(Gains(1.0, 0.1), seq % 256) for seq in range(count)]
+    window = 4096 // len(encode(Ack(MsgType.GAINS, 255), 255))  # half the tx ring of ACKs
+    chunk = 100
+    assert window * len(frames[0]) > 5 * 1024  # a window is 6 KB, 6x the 1 KB rx ring
     fd = os.open(fw_host.pty, os.O_RDWR | os.O_NOCTTY)
-    writer = threading.Thread(target=os.write, args=(fd, flood), daemon=True)
-    writer.start()  # blocks whenever the pty is full, as USB flow control would
-    deframer, acks = Deframer(), []
-    deadline = time.monotonic() + 30.0
+    answered = threading.Condition()
+    acks: list[Ack] = []
+
+    def flood() -> None:
+        for start in range(0, count, chunk):
+            with answered:
+                if not answered.wait_for(lambda s=start: s + chunk - len(acks) <= window, 30.0):
+                    return
+            os.write(fd, b''.join(frames[start:start + chunk]))  # blocks while the pty is full
+
+    writer = threading.Thread(target=flood, daemon=True)
+    writer.start()
+    deframer = Deframer()
+    deadline = time.monotonic() + 60.0
     while len(acks) < count and time.monotonic() < deadline:
         if select.select([fd], [], [], 0.2)[0]:
-            acks += [m for m in map(decode, deframer.feed(os.read(fd, 65536)))
-                     if isinstance(m, Ack) and m.acked_type == MsgType.GAINS]
+            new = [m for m in map(decode, deframer.feed(os.read(fd, 65536)))
+                   if isinstance(m, Ack) and m.acked_type == MsgType.GAINS]
+            with answered:
+                acks += new
+                answered.notify()
     writer.join(5.0)
     os.close(fd)
     assert len(acks) == count, fw_host.output()
@@ -319,7 +341,7 @@ def test_driver_node_on_the_firmware_runs_a_pulse_and_reports_watchdog_estop_and
     assert list(joints[-1][1].name) == list(names.JOINT_NAMES)
     assert not motors[-1].enabled
     n0 = len(joints)
-    assert spin(executor, lambda: len(joints) > n0 + 200, 10.0), why()
+    assert spin(executor, lambda: len(joints) > n0 + 200, 20.0), why()
     # telemetry_rate 500 Hz, set in the firmware by the driver: the stamps (the firmware's
     # sample times) of consecutive samples are 2 ms apart. From the stamps, not the arrivals:
     # a loaded test process receives late and in bursts, and may lose some of them.
@@ -377,12 +399,19 @@ def test_driver_node_on_the_firmware_runs_a_pulse_and_reports_watchdog_estop_and
     assert response.success, response.message + why()
     assert spin(executor, lambda: motors[-1].enabled and not motors[-1].estop, 2.0), why()
 
-    # a joint forced out of its limit: motors off, and the firmware says which joint and where
+    # a joint forced out of its limit during a pulse: motors off, the pulse aborted with reason
+    # JOINT_LIMIT, and the firmware says which joint and where
+    pulses.publish(GaitPulse(id=9, gamma_max=20 * DEG, omega_c=200 * DEG, omega_e=200 * DEG,
+                             rest_time=5.0))
+    assert spin(executor, lambda: PulseStatus.RESTING in states(9), 3.0), why()
     fw_host.proc.send_signal(signal.SIGUSR2)
     assert spin(executor, lambda: not motors[-1].enabled, 2.0), why()
+    assert spin(executor, lambda: PulseStatus.ABORTED in states(9), 2.0), why()
+    aborted = [s for s in statuses if s.id == 9 and s.state == PulseStatus.ABORTED][0]
+    assert aborted.reason == 'a joint left its limit (firmware trip)', aborted.reason
     assert spin(executor, lambda: joints[-1][1].position[1] < -95 * DEG, 1.0), why()
     said = re.compile(r'firmware: joint 2 at -100\.\d deg left its limit '
-                      r'\(trip at \+-99\.0 deg\): motors disabled')
+                      r'\(trip at \+-95\.0 deg\): motors disabled')
     assert spin(executor, lambda: said.search(processes.output(driver)), 2.0), why()
     response = call_enable(True)
     assert not response.success  # refused while the joint is out
