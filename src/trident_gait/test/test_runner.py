@@ -243,6 +243,25 @@ def test_pulse_not_reported_done_times_out_in_the_backend_clock():
     assert job.message == f'pulse {p.id} timed out: not reported done within {limit:.2f} s'
 
 
+def test_a_sim_faster_than_real_time_times_a_pulse_out_only_when_real_time_agrees():
+    """At real_time_factor 5 a DONE repaired 3 s late (a lost sample) is 15 s of sim time."""
+    r = runner()
+    job = GaitJob(SPECS[Regime.VERTICAL], count=2)
+    r.start(job)
+    p = r.poll(100.0, None, 20.0)
+    limit = 2.0 * pulse_duration(p) + 0.5
+    for k in range(1, 4):  # well past the deadline in the sim's clock, not in real time
+        assert r.poll(100.0 + 5 * (limit - 0.1) * k / 3, None, 20.0 + (limit - 0.1) * k / 3) \
+            is None and job.running
+    assert r.on_pulse_end(p.id, PulseEnd.DONE, '', 100.0 + pulse_duration(p))
+    assert r.poll(100.0 + 5 * limit, None, 20.0 + limit - 0.05) is not None and job.running
+    p2 = r.last_pulse
+    r.poll(200.0, None, 20.0 + 2 * limit)
+    r.poll(200.01, None, 20.0 + 2 * limit + 0.01)
+    assert job.outcome is Outcome.FAILED, job.message  # lost in both clocks: timed out
+    assert job.message.startswith(f'pulse {p2.id} timed out')
+
+
 def test_a_done_read_after_a_starved_poll_saw_the_deadline_pass_is_not_a_timeout():
     """The node slept past the deadline: on waking, its timer ran before the waiting DONE."""
     r = runner()

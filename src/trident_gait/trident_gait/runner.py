@@ -216,8 +216,12 @@ class SteerJob(Job):
 class Timing:
     """How long the runner waits, in the backend's clock unless named otherwise [s]."""
 
-    timeout_factor: float = 3.0  # a pulse not reported done by factor * duration + margin ...
-    timeout_margin: float = 1.0  # ... after it was sent has timed out
+    # A pulse not reported done by factor * duration + margin after it was sent, in the backend
+    # clock and in real time, has timed out. Both: a status sample lost in a loaded reader is
+    # repaired at the writer's next heartbeat (Fast DDS: 3 s of real time), which a sim at
+    # real_time_factor 5 turns into 15 s of its clock.
+    timeout_factor: float = 3.0
+    timeout_margin: float = 1.0
     settle: float = 0.05  # after DONE, the head pose counts as the pulse's end from here on
     mocap_timeout: float = 0.5  # a head pose older than this is stale (data age)
     mocap_grace: float = 5.0  # no new pose this long, in both clocks, aborts a steer goal
@@ -246,6 +250,7 @@ class Flight:
     ended: float | None = None  # stamp of its DONE
     ended_steady: float | None = None  # [s] monotonic, when the runner first saw it DONE
     overdue: bool = False  # past its deadline at the last poll
+    steady_deadline: float = math.inf  # [s] monotonic: the same timeout in real time
     ceiling: float = math.inf  # the next pulse's send time: the head moves again after it
 
 
@@ -368,11 +373,12 @@ class Runner:
                 return None
             flight = self.in_flight
             if flight is not None:
-                if now > flight.deadline and not flight.overdue:
+                late = now > flight.deadline and self._steady > flight.steady_deadline
+                if late and not flight.overdue:
                     # Judge it at the next poll: a node starved past the deadline reads the
                     # newer /clock and runs its timer before the DONE that waits in its queue.
                     flight.overdue = True
-                elif now > flight.deadline:
+                elif late:
                     self.in_flight = None
                     flight.job.finish(Outcome.FAILED, f'pulse {flight.pulse.id} timed out: not '
                                       f'reported done within {self._timeout(flight.pulse):.2f} s')
@@ -403,7 +409,8 @@ class Runner:
             else now - t.mocap_timeout
         self.in_flight = Flight(pulse, regime, job, now, now + self._timeout(pulse),
                                 repeat=last is not None and last.regime is regime,
-                                start_after=start_after, start=pose)
+                                start_after=start_after, start=pose,
+                                steady_deadline=self._steady + self._timeout(pulse))
         self.last_pulse = pulse
         self.last_flight = self.in_flight
         return pulse
@@ -457,6 +464,7 @@ class Runner:
                 paused = steady - self._silent_since
                 if self.in_flight is not None:
                     self.in_flight.deadline += paused  # a silent backend did not lose the pulse
+                    self.in_flight.steady_deadline += paused
                 self._silent_since = None
                 if job is not None:
                     job.waiting = ''
