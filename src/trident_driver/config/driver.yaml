@@ -6,5 +6,5 @@ driver_node:
     baudrate: 115200                   # ignored by USB CDC; used by UART/BLE bridges
     telemetry_rate: 200.0              # [Hz], 1..1000, one JointState per TELEMETRY frame
     link_timeout: 0.5                  # [s] without a valid frame -> link lost
-    heartbeat_period: 0.1              # [s]; well inside the firmware watchdog (robot file)
+    heartbeat_period: 0.05             # [s]; a loaded host may stall 200 ms before the 250 ms firmware watchdog trips
     reader_priority: 0                 # SCHED_FIFO priority of the reader thread, 0 = normal

@@ -341,13 +341,17 @@ def test_driver_node_on_the_firmware_runs_a_pulse_and_reports_watchdog_estop_and
     assert list(joints[-1][1].name) == list(names.JOINT_NAMES)
     assert not motors[-1].enabled
     n0 = len(joints)
-    assert spin(executor, lambda: len(joints) > n0 + 200, 20.0), why()
-    # telemetry_rate 500 Hz, set in the firmware by the driver: the stamps (the firmware's
-    # sample times) of consecutive samples are 2 ms apart. From the stamps, not the arrivals:
-    # a loaded test process receives late and in bursts, and may lose some of them.
-    stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in joints[n0:]]
-    step = sorted(b - a for a, b in zip(stamps[:-1], stamps[1:], strict=True))[len(stamps) // 2]
-    assert 1 / 700.0 < step < 1 / 300.0, step
+    assert spin(executor, lambda: len(joints) > n0 + 300, 20.0), why()
+
+    def stamp(m: JointState) -> float:
+        return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+
+    # Counted over the firmware-clock stamps, not this probe's receipt (which a loaded machine
+    # delays): telemetry_rate 500 Hz, set in the firmware by the driver. Over 300 samples, not
+    # one step: while the clock fit settles, single steps can be squeezed (a 75 us one was seen
+    # in CI under load), the span of many is not.
+    rate = (len(joints) - n0) / (stamp(joints[-1][1]) - stamp(joints[n0 - 1][1]))
+    assert 300.0 < rate < 700.0, rate
 
     response = call_enable(True)
     assert response.success, response.message + why()

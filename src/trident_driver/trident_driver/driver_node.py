@@ -229,7 +229,7 @@ class DriverNode(LifecycleNode):
             ('link_timeout', 0.5, _descriptor(
                 'link lost after this long without a valid frame [s]', 0.05, 5.0,
                 read_only=True)),
-            ('heartbeat_period', 0.1, _descriptor(
+            ('heartbeat_period', 0.05, _descriptor(
                 f'host HEARTBEAT period [s]; the firmware watchdog is {watchdog_ms} ms', 0.02,
                 0.2,
                 read_only=True)),

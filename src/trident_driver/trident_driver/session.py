@@ -88,7 +88,7 @@ class HostSession:
     link_timeout: float = 0.5  # [s] without a valid frame -> link lost
     hello_period: float = 0.2  # [s] between HELLOs while waiting for VERSION
     mismatch_retry: float = 5.0  # [s] between HELLOs after a version mismatch
-    heartbeat_period: float = 0.1  # [s]
+    heartbeat_period: float = 0.05  # [s]: 200 ms of a starved host before the 250 ms watchdog
     state: LinkState = LinkState.CLOSED
     firmware: FirmwareInfo | None = None
     error: str = 'port not opened yet'

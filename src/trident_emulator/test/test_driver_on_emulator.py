@@ -229,6 +229,8 @@ def test_in_process_disconnect_and_stall_are_survived_and_the_watchdog_reported(
     rig.wait_joints()
     assert rig.wait(lambda: 'disconnect for' in rig.processes.output(rig.emulator), 10.0)
     rig.wait_joints(5.0)  # back after the disconnect
+    # telemetry already queued can arrive after the port went: wait for the link itself
+    rig.wait_diag(lambda v: v['link_state'] == 'up' and int(v['link_losses']) >= 1)
     assert rig.enable().success
     assert rig.wait(lambda: 'stall for' in rig.processes.output(rig.emulator), 10.0)
     # The firmware's watchdog trips during the stall; its LOG WARN reaches the driver's log.
