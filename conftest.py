@@ -10,13 +10,14 @@ import random
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parent
 # Domain IDs 1..100 are safe for Fast DDS port arithmetic. Every test gets its own ID, and an
-# flock on /tmp/trident-ros-domain-<id>.lock keeps concurrent runs on one machine off each
+# flock on <tempdir>/trident-ros-domain-<id>.lock keeps concurrent runs on one machine off each
 # other's domains (the lock is held until the test ends).
 _DOMAINS = itertools.count(random.Random(os.getpid() ^ time.time_ns()).randrange(100))
 
@@ -88,7 +89,7 @@ def _pure_core_guard(request: pytest.FixtureRequest,
 def _claim_domain() -> tuple[int, object]:
     for _ in range(400):
         domain = next(_DOMAINS) % 100 + 1
-        lock = open(f'/tmp/trident-ros-domain-{domain}.lock', 'w')
+        lock = open(pathlib.Path(tempfile.gettempdir()) / f'trident-ros-domain-{domain}.lock', 'w')
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
