@@ -21,6 +21,7 @@ line). The data block is parsed by numpy in one call.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 import io
 import math
@@ -60,6 +61,13 @@ class NexusTrajectories:
         return self.frames.astype(float) / self.rate
 
 
+# Units a Devices channel may carry: volts (times a scale the caller knows), or the quantity's
+# own units.
+VOLTS = {'V': 1.0, 'mV': 1e-3}
+AMPS = {'A': 1.0, 'mA': 1e-3}
+RADIANS = {'rad': 1.0, 'deg': math.pi / 180.0}
+
+
 @dataclass
 class NexusDevices:
     """The Devices section: analog channels at the device rate, in the file's units."""
@@ -91,6 +99,30 @@ class NexusDevices:
             problem = 'is ambiguous' if hits else 'not found'
             raise KeyError(f'Devices channel {name!r} {problem}: the section has {full}')
         return hits[0]
+
+    def pair_in_si(self, names: Sequence[str], volt_scale: float, direct: dict[str, float],
+                   quantity: str) -> np.ndarray:
+        """Return channels ``names`` (joint 1, joint 2) in SI, (K, 2): volts times ``volt_scale``,
+        or a unit of ``direct`` (e.g. :data:`AMPS`) times its factor.
+
+        :raises KeyError: a channel is absent or ambiguous (:meth:`index`).
+        :raises ValueError: not two names, or a channel in a unit that is neither.
+        """
+        if len(names) != 2:
+            raise ValueError(f'{quantity} channels {list(names)}: expected two (joint 1, 2)')
+        cols = []
+        for name in names:
+            k = self.index(name)
+            unit = self.units[k]
+            if unit in VOLTS:
+                factor = VOLTS[unit] * volt_scale
+            elif unit in direct:
+                factor = direct[unit]
+            else:
+                raise ValueError(f'Devices channel {name!r} has units {unit!r}: expected one of '
+                                 f'{sorted(VOLTS) + sorted(direct)}')
+            cols.append(self.values[:, k] * factor)
+        return np.stack(cols, axis=1)
 
 
 @dataclass

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from trident_common.nexus import AMPS, RADIANS
 from trident_mocap.markers import (
     HeadTrack,
     MarkerConfig,
@@ -79,11 +80,6 @@ def capture_from_nexus(traj: NexusTrajectories, config: MarkerConfig,
 
 
 # Analog channel units -> factor to volts (then times the channel's scale) or to SI directly.
-_VOLTS = {'V': 1.0, 'mV': 1e-3}
-_AMPS = {'A': 1.0, 'mA': 1e-3}
-_RADIANS = {'rad': 1.0, 'deg': np.pi / 180.0}
-
-
 def _analog(devices: NexusDevices, names: Sequence[str], scale: float, direct: dict[str, float],
             quantity: str) -> np.ndarray:
     """Return the (K, len(names)) channels in SI: volts times ``scale``, or a direct unit."""
@@ -91,28 +87,19 @@ def _analog(devices: NexusDevices, names: Sequence[str], scale: float, direct: d
         raise MetricsError(f'{quantity} channels {list(names)}: expected two (joint 1, 2)')
     if not (np.isfinite(scale) and scale != 0.0):
         raise MetricsError(f'{quantity} scale {scale}: must be a finite non-zero number')
-    cols = []
-    for name in names:
-        try:
-            k = devices.index(name)
-        except KeyError as exc:
-            raise MetricsError(exc.args[0]) from None
-        unit = devices.units[k]
-        if unit in _VOLTS:
-            factor = _VOLTS[unit] * scale
-        elif unit in direct:
-            factor = direct[unit]
-        else:
-            raise MetricsError(f'Devices channel {name!r} has units {unit!r}: expected one of '
-                               f'{sorted(_VOLTS) + sorted(direct)}')
-        values = devices.values[:, k] * factor
-        if not np.isfinite(values).all():
-            row = int(np.argmax(~np.isfinite(values)))
+    try:
+        values = devices.pair_in_si(names, scale, direct, quantity)
+    except KeyError as exc:
+        raise MetricsError(exc.args[0]) from None
+    except ValueError as exc:
+        raise MetricsError(str(exc)) from None
+    for col, name in enumerate(names):
+        if not np.isfinite(values[:, col]).all():
+            row = int(np.argmax(~np.isfinite(values[:, col])))
             raise MetricsError(f'Devices channel {name!r} has an empty or non-finite sample '
                                f'at frame {devices.frames[row]} sub frame '
                                f'{devices.sub_frames[row]}')
-        cols.append(values)
-    return np.stack(cols, axis=1)
+    return values
 
 
 def telemetry_from_devices(devices: NexusDevices, frame_rate: float,
@@ -131,8 +118,8 @@ def telemetry_from_devices(devices: NexusDevices, frame_rate: float,
     :param angle_scale: [rad/V] for angle channels in V (or mV); rad or deg channels as they are.
     :raises MetricsError: naming a missing channel, a bad unit or an empty sample.
     """
-    current = _analog(devices, current_channels, current_scale, _AMPS, 'current')
-    gamma = _analog(devices, angle_channels, angle_scale, _RADIANS, 'angle')
+    current = _analog(devices, current_channels, current_scale, AMPS, 'current')
+    gamma = _analog(devices, angle_channels, angle_scale, RADIANS, 'angle')
     t = devices.times(frame_rate)
     order = np.argsort(t, kind='stable')
     t, gamma, current = t[order], gamma[order], current[order]

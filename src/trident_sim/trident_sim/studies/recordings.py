@@ -19,7 +19,7 @@ import numpy as np
 
 from trident_common import names
 from trident_common.frames import wall_rotation
-from trident_common.nexus import NexusDevices, NexusFormatError, read_nexus_file
+from trident_common.nexus import AMPS, RADIANS, NexusDevices, NexusFormatError, read_nexus_file
 from trident_common.pulse import Pulse
 from trident_sim.controller import PulseCommand
 from trident_sim.params import ParamError, RobotParams
@@ -391,32 +391,17 @@ def write_pulse_log(path: str | pathlib.Path, pulses: Sequence[Pulse],
 
 
 # Devices channel units -> factor to SI; channels in V (or mV) are scaled by the CLI's scale
-_VOLTS = {'V': 1.0, 'mV': 1e-3}
-_RADIANS = {'rad': 1.0, 'deg': math.pi / 180.0}
-_AMPS = {'A': 1.0, 'mA': 1e-3}
-
-
 def _channels(devices: NexusDevices, chans: Sequence[str], scale: float,
               direct: dict[str, float], what: str, source: str) -> np.ndarray:
     """Return Devices channels ``chans`` (two) in SI, (K, 2)."""
-    if len(chans) != 2:
-        raise RecordingError(f'{what} channels {list(chans)}: expected two (joint 1, 2)')
-    cols = []
-    for name in chans:
-        try:
-            k = devices.index(name)
-        except KeyError as exc:
-            raise RecordingError(f'{source}: {exc.args[0]}') from None
-        unit = devices.units[k]
-        if unit in _VOLTS:
-            factor = _VOLTS[unit] * scale
-        elif unit in direct:
-            factor = direct[unit]
-        else:
-            raise RecordingError(f'{source}: Devices channel {name!r} has units {unit!r}: '
-                                 f'expected one of {sorted(_VOLTS) + sorted(direct)}')
-        cols.append(devices.values[:, k] * factor)
-    return np.stack(cols, axis=1)
+    try:
+        return devices.pair_in_si(chans, scale, direct, what)
+    except KeyError as exc:
+        raise RecordingError(f'{source}: {exc.args[0]}') from None
+    except ValueError as exc:
+        message = str(exc)
+        raise RecordingError(message if message.startswith(what) else f'{source}: {message}') \
+            from None
 
 
 @dataclass(frozen=True)
@@ -476,10 +461,10 @@ def read_nexus_capture(path: str | pathlib.Path, pulse_log: str | pathlib.Path,
         t_dev = devices.times(traj.rate)
         if channels.angles:
             tj, gam = t_dev, _channels(devices, channels.angles, channels.angle_scale,
-                                       _RADIANS, 'angle', str(path))
+                                       RADIANS, 'angle', str(path))
         if channels.currents:
             tc, cur = t_dev, _channels(devices, channels.currents, channels.current_scale,
-                                       _AMPS, 'current', str(path))
+                                       AMPS, 'current', str(path))
     span = (float(th[0]), float(th[-1]))
     frame = 1.0 / traj.rate  # the last frame stands for the frame period after it
     outside = [lp for lp in logged if lp.start + time_offset < span[0]
