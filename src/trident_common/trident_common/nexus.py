@@ -102,8 +102,10 @@ class NexusDevices:
 
     def pair_in_si(self, names: Sequence[str], volt_scale: float, direct: dict[str, float],
                    quantity: str) -> np.ndarray:
-        """Return channels ``names`` (joint 1, joint 2) in SI, (K, 2): volts times ``volt_scale``,
-        or a unit of ``direct`` (e.g. :data:`AMPS`) times its factor.
+        """Return channels ``names`` (joint 1, joint 2) in SI, (K, 2).
+
+        A channel in volts is multiplied by ``volt_scale``; one in a unit of ``direct`` (e.g.
+        :data:`AMPS`) by that unit's factor.
 
         :raises KeyError: a channel is absent or ambiguous (:meth:`index`).
         :raises ValueError: not two names, or a channel in a unit that is neither.
