@@ -1,16 +1,19 @@
-"""Benchmark of ``calibrate``: one batch per model evaluation vs per-jump ``solve_ivp``.
+"""Benchmark of ``calibrate``: the Jacobian in one batch vs one batch per point vs ``solve_ivp``.
 
 The same fit (C_y, slip and the stall-torque scale from 30 recorded jumps: the model with
-C_y x1.5, slip 7 mm and stall torque x0.85, plus encoder and marker noise) is run twice:
+C_y x1.5, slip 7 mm and stall torque x0.85, plus encoder and marker noise) is run three times:
 
-* batched: :func:`trident_sim.studies.identify.calibrate` as shipped, every evaluation one
-  :class:`~trident_sim.integrator.BatchIntegrator` run over all 30 jumps;
-* baseline: the same calibrate with its simulation swapped for a loop over the jumps, each a
-  plain scipy ``solve_ivp`` (RK45, same rtol/atol, same right-hand side of one point) with
-  terminal events for lift-off and apex, the plastic landing and slip between runs.
+* batched: :func:`trident_sim.studies.identify.calibrate` as shipped, every evaluation (the
+  estimate and one finite-difference step per parameter, 4 x 30 jumps) one
+  :class:`~trident_sim.integrator.BatchIntegrator` run;
+* one batch per point: the same, with each of those 4 parameter sets a batch of its own
+  (30 jumps), as before the per-point parameters (trident_sim.point_params);
+* solve_ivp per jump: the same calibrate with its simulation swapped for a loop over the
+  jumps, each a plain scipy ``solve_ivp`` (RK45, same rtol/atol, same right-hand side of one
+  point) with terminal events for lift-off and apex, the plastic landing and slip between runs.
 
-Each is repeated (``--repeats``, interleaved: the machine is shared); medians and their ratio
-are printed, with the estimates of both (they must agree within their intervals).
+Each is repeated (``--repeats``, interleaved: the machine is shared); medians and their ratios
+are printed, with the estimates of each (they must agree within their intervals).
 
 Run: ``python bench/bench_calibrate.py`` (``--jumps 30 --repeats 3``). With ``--coverage 20`` it
 runs the coverage study of the intervals instead (20 fits of C_y and slip on fresh recordings).
@@ -160,18 +163,27 @@ def main() -> None:
     raw = record_jumps(truth, lab_pulses(args.jumps), np.random.default_rng(7))
     jumps = recording_from_raw(raw, truth).jumps
     fit = ('c_y', 'slip', 'stall_scale')
-    batched = identify.simulate_jumps
-    times: dict[str, list[float]] = {'batched': [], 'solve_ivp per jump': []}
+    shipped = identify.simulate_variants
+
+    def one_batch_each(variants, jumps, **kw):  # type: ignore[no-untyped-def]
+        return [shipped([v], jumps, **kw)[0] for v in variants]
+
+    def per_jump(variants, jumps, **kw):  # type: ignore[no-untyped-def]
+        return [solve_ivp_simulate(v, jumps, **kw) for v in variants]
+
+    runs = {'batched': shipped, 'one batch per point': one_batch_each,
+            'solve_ivp per jump': per_jump}
+    times: dict[str, list[float]] = {label: [] for label in runs}
     results = {}
     for _ in range(args.repeats):
-        for label, sim in (('batched', batched), ('solve_ivp per jump', solve_ivp_simulate)):
-            identify.simulate_jumps = sim
+        for label, sim in runs.items():
+            identify.simulate_variants = sim
             try:
                 t0 = time.perf_counter()
                 cal = identify.calibrate(base, jumps, fit)
                 times[label].append(time.perf_counter() - t0)
             finally:
-                identify.simulate_jumps = batched
+                identify.simulate_variants = shipped
             results[label] = cal
     print(f'calibration of {", ".join(fit)} from {len(jumps)} jumps, {args.repeats} runs each, '
           f'{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}')
@@ -181,8 +193,9 @@ def main() -> None:
                         zip(cal.names, cal.estimate, cal.std, strict=True))
         print(f'  {label:<20} median {statistics.median(ts):7.2f} s  (runs '
               f'{", ".join(f"{x:.2f}" for x in ts)}; {cal.evaluations} evaluations)  {est}')
-    ratio = statistics.median(times['solve_ivp per jump']) / statistics.median(times['batched'])
-    print(f'  ratio solve_ivp / batched: {ratio:.1f}x')
+    for label in ('one batch per point', 'solve_ivp per jump'):
+        ratio = statistics.median(times[label]) / statistics.median(times['batched'])
+        print(f'  ratio {label} / batched: {ratio:.1f}x')
 
 
 if __name__ == '__main__':

@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from trident_sim.params import RobotParams
+from trident_sim.point_params import PointParams
 
 # Generalised-torque map U (docs/model.md#conventions): Q_theta = U @ tau.
 U = np.array([[-1.0, 0.0], [1.0, -1.0], [0.0, 1.0]])
@@ -201,13 +202,16 @@ class ReducedChain:
         self.eye_i = params.inertia * np.eye(3)
 
     def solve(self, theta: np.ndarray, theta_dot: np.ndarray, head_vel: np.ndarray,
-              tau: np.ndarray, flight: np.ndarray
+              tau: np.ndarray, flight: np.ndarray, points: PointParams | None = None
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
         """Return ``(theta_ddot (N, 3), head_acc (N, 2), F_1 (N, 2), parts)``.
 
         ``parts`` carries what :meth:`joint_forces` needs for F_2 and F_3.
+
+        :param points: each point's drag and inertia (trident_sim.point_params); None: the
+            chain's parameter set for every point.
         """
-        p = self.params
+        p = self.params if points is None else points
         m = p.m
         e = np.exp(1j * theta)
         ie_td = 1j * e * theta_dot
@@ -219,7 +223,7 @@ class ReducedChain:
         else:
             ext = np.full(vel.shape, -1j * m * p.g_wall)
         ec = e.conj()
-        M = self.S * (e[:, :, None] * ec[:, None, :]).real + self.eye_i
+        M = self.S * (e[:, :, None] * ec[:, None, :]).real + self._inertia(points)
         td2 = theta_dot * theta_dot
         etd2 = e * td2
         Q = (ec * (etd2 @ self.S + ext @ self.W)).imag
@@ -272,15 +276,19 @@ class ReducedChain:
         tdd, head_acc, _, parts = self.solve(theta, theta_dot, head_vel, tau, flight)
         return tdd, head_acc, self.joint_forces(tdd, parts)
 
-    def impact(self, theta: np.ndarray, theta_dot: np.ndarray,
-               head_vel: np.ndarray) -> np.ndarray:
+    def _inertia(self, points: PointParams | None) -> np.ndarray:
+        """Return the link-inertia part of the mass matrix: (3, 3), or (N, 3, 3) per point."""
+        return self.eye_i if points is None else points.inertia[:, :, None] * np.eye(3)
+
+    def impact(self, theta: np.ndarray, theta_dot: np.ndarray, head_vel: np.ndarray,
+               points: PointParams | None = None) -> np.ndarray:
         """Return link rates after a plastic impact that stops the head (impulse at the head).
 
         The theta rows of the generalised momentum are unchanged by a head impulse, so
         ``M theta_dot+ = M theta_dot- + B^T h_dot-``.
         """
         e = np.exp(1j * theta)
-        M = self.S * (e[:, :, None] * e.conj()[:, None, :]).real + self.eye_i
+        M = self.S * (e[:, :, None] * e.conj()[:, None, :]).real + self._inertia(points)
         hv = head_vel[:, 0] + 1j * head_vel[:, 1]
         bt = ((1j * e * self.mw).conj() * hv[:, None]).real
         return theta_dot + solve3(M, bt)

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+import itertools
 import math
 
 import numpy as np
@@ -41,6 +42,7 @@ from trident_sim.controller import clip_envelope_array, pd_pair
 from trident_sim.dynamics import ReducedChain
 from trident_sim.params import RobotParams
 from trident_sim.plant import FloatChain
+from trident_sim.point_params import PointParams
 from trident_sim.stops import penetration, stop_torque, stop_torque_array
 
 NY = 12
@@ -78,6 +80,7 @@ class Context:
     bp: np.ndarray  # (n, 3) breakpoints [s]
     seg: np.ndarray  # (n,) command segment
     flight: np.ndarray  # (n,) bool
+    params: PointParams | None = None  # per-point values; None: the integrator's params
     _lists: tuple | None = None
 
     def as_lists(self) -> tuple:
@@ -133,6 +136,7 @@ class BatchIntegrator:
     def __init__(self, params: RobotParams, *, drag: bool = True, rtol: float = 1e-6,
                  atol: float = 1e-9) -> None:
         self.params = params
+        self.drag = drag
         self.chain = ReducedChain(params, drag)
         self.float_chain = FloatChain(params, drag)
         self.rtol, self.atol = rtol, atol
@@ -148,18 +152,21 @@ class BatchIntegrator:
         wc = np.where(comp, pulses.omega_c, np.where(ext, -sign * pulses.omega_e, 0.0))
         return gc, wc
 
+    def point_params(self, ctx: Context) -> RobotParams | PointParams:
+        """Return the parameters of the points of ``ctx``: theirs, or the integrator's."""
+        return self.params if ctx.params is None else ctx.params
+
     def torques(self, t: np.ndarray, y: np.ndarray, ctx: Context
                 ) -> tuple[np.ndarray, np.ndarray]:
         """Return the motor-clipped PD torques (N, 2) and joint rates (N, 2)."""
-        p = self.params
+        p = self.point_params(ctx)
         gc, wc = self.command(t, ctx)
         th, td = y[:, 2:5], y[:, 7:10]
         g = th[:, 1:] - th[:, :-1]
         gd = td[:, 1:] - td[:, :-1]
-        tc = np.empty_like(g)
-        tc[:, 0] = p.kp * (gc - g[:, 0]) + p.kd * (wc - gd[:, 0])
-        tc[:, 1] = p.kp * (-gc - g[:, 1]) + p.kd * (-wc - gd[:, 1])
-        return clip_envelope_array(tc, gd, p), gd
+        cmd = np.stack([gc, -gc], axis=1)  # joint 2 mirrored
+        rate = np.stack([wc, -wc], axis=1)
+        return clip_envelope_array(p.kp * (cmd - g) + p.kd * (rate - gd), gd, p), gd
 
     def rhs(self, t: np.ndarray, y: np.ndarray, ctx: Context
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -169,7 +176,8 @@ class BatchIntegrator:
         tau, gd = self.torques(t, y, ctx)
         hv = np.where(ctx.flight[:, None], y[:, 5:7], 0.0)
         tdd, hacc, f1, _ = self.chain.solve(y[:, 2:5], y[:, 7:10], hv,
-                                            self.with_stops(tau, y, gd), ctx.flight)
+                                            self.with_stops(tau, y, gd, ctx), ctx.flight,
+                                            ctx.params)
         power = tau * gd
         ydot = np.empty_like(y)
         ydot[:, 0:2] = hv
@@ -180,21 +188,28 @@ class BatchIntegrator:
         ydot[:, 11] = np.maximum(power[:, 0], 0.0) + np.maximum(power[:, 1], 0.0)
         return ydot, f1[:, 1], tau
 
-    def with_stops(self, tau: np.ndarray, y: np.ndarray, gd: np.ndarray) -> np.ndarray:
+    def with_stops(self, tau: np.ndarray, y: np.ndarray, gd: np.ndarray,
+                   ctx: Context) -> np.ndarray:
         """Return motor plus joint-stop torques (N, 2); ``tau`` itself without stops."""
         if not self.params.stops:
             return tau
         g = y[:, 3:5] - y[:, 2:4]
-        return tau + stop_torque_array(g, gd, self.params)
+        return tau + stop_torque_array(g, gd, self.point_params(ctx))
 
     def _rhs_floats(self, t: np.ndarray, y: np.ndarray, ctx: Context
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`rhs` point by point in pure floats: cheaper than numpy calls for few points."""
-        p, fc = self.params, self.float_chain
-        stops = p.stops
+        stops = self.params.stops
+        if ctx.params is None:
+            per_point = itertools.repeat((self.params, self.float_chain), len(t))
+        else:
+            chains = ctx.params.per_variant('float_chain',
+                                            lambda v: (v, FloatChain(v, self.drag)))
+            per_point = (chains[w] for w in ctx.params.which.tolist())
         rows, fys, taus = [], [], []
-        for tk, yk, seg, fl, gm, wcp, we, t1 in zip(t.tolist(), y.tolist(), *ctx.as_lists(),
-                                                    strict=True):
+        for tk, yk, seg, fl, gm, wcp, we, t1, (p, fc) in zip(t.tolist(), y.tolist(),
+                                                             *ctx.as_lists(), per_point,
+                                                             strict=True):
             if seg == 0:
                 gc, wc = wcp * tk, wcp
             elif seg == 1:
@@ -223,23 +238,29 @@ class BatchIntegrator:
         tau, gd = self.torques(t, y, ctx)
         hv = np.where(ctx.flight[:, None], y[:, 5:7], 0.0)
         tdd, _, _, parts = self.chain.solve(y[:, 2:5], y[:, 7:10], hv,
-                                            self.with_stops(tau, y, gd), ctx.flight)
+                                            self.with_stops(tau, y, gd, ctx), ctx.flight,
+                                            ctx.params)
         return self.chain.joint_forces(tdd, parts), tau
 
     # -- main loop --------------------------------------------------------------------------
     def run(self, pulses: PulseArrays, y0: np.ndarray, *, mode: str = 'apex',
             t_max: np.ndarray | float | None = None, flight0: np.ndarray | None = None,
             record: bool = False, max_iter: int = 1_000_000,
-            progress: Callable[[int], None] | None = None) -> BatchOutcome:
+            progress: Callable[[int], None] | None = None,
+            points: PointParams | None = None) -> BatchOutcome:
         """Integrate every point from local time 0 until its end condition.
 
         :param mode: 'apex' stops at the first apex; 'climb' re-attaches at each apex and
             stops once the command is over and the head holds.
+        :param points: each point's own :data:`~trident_sim.point_params.POINT_FIELDS`
+            (the other fields must be this integrator's); None: ``params`` for all.
         :param t_max: per-point bound on local time [s] (default: pulse end + 0.25 s).
         :param progress: called with the number of finished points whenever it changes.
         :raises FloatingPointError: on a non-finite state or too many steps.
         """
-        run = _Run(self, pulses, y0, mode, t_max, flight0, record)
+        if points is not None and len(points) != len(y0):
+            raise ValueError(f'{len(points)} point parameter sets for {len(y0)} points')
+        run = _Run(self, pulses, y0, mode, t_max, flight0, record, points)
         finished = 0
         for _ in range(max_iter):
             act = np.flatnonzero(~run.done)
@@ -256,11 +277,15 @@ class BatchIntegrator:
                             run.stop_depth, run.stop_time)
 
     def attach(self, idx: np.ndarray, y: np.ndarray, flight: np.ndarray,
-               rise: np.ndarray) -> None:
-        """Plastic impact at the head, then the slip if the flight rose ``rise`` [m] enough."""
-        y[idx, 7:10] = self.chain.impact(y[idx, 2:5], y[idx, 7:10], y[idx, 5:7])
+               rise: np.ndarray, points: PointParams | None = None) -> None:
+        """Plastic impact at the head, then the slip if the flight rose ``rise`` [m] enough.
+
+        :param points: the parameters of the points ``idx`` (None: the integrator's).
+        """
+        y[idx, 7:10] = self.chain.impact(y[idx, 2:5], y[idx, 7:10], y[idx, 5:7], points)
         y[idx, 5:7] = 0.0
-        y[idx, 1] -= np.where(slips(rise, self.params), self.params.slip, 0.0)
+        slip = self.params.slip if points is None else points.slip[:, 0]
+        y[idx, 1] -= np.where(slips(rise, self.params), slip, 0.0)
         flight[idx] = False
 
     @staticmethod
@@ -335,11 +360,11 @@ class _Run:
 
     def __init__(self, integ: BatchIntegrator, pulses: PulseArrays, y0: np.ndarray, mode: str,
                  t_max: np.ndarray | float | None, flight0: np.ndarray | None,
-                 record: bool) -> None:
+                 record: bool, points: PointParams | None = None) -> None:
         if mode not in ('apex', 'climb'):
             raise ValueError(f'mode {mode!r}: must be apex or climb')
         n = len(y0)
-        self.integ, self.pulses, self.mode = integ, pulses, mode
+        self.integ, self.pulses, self.mode, self.points = integ, pulses, mode, points
         self.bp = pulses.breakpoints
         bound = self.bp[:, 2] + 0.25 if t_max is None else t_max
         self.t_max = np.array(np.broadcast_to(bound, (n,)), dtype=float)
@@ -376,7 +401,8 @@ class _Run:
 
     def context(self, idx: np.ndarray, flight: np.ndarray | None = None) -> Context:
         fl = self.flight[idx] if flight is None else flight
-        return Context(_take(self.pulses, idx), self.bp[idx], self.seg[idx], fl)
+        points = None if self.points is None else self.points.take(idx)
+        return Context(_take(self.pulses, idx), self.bp[idx], self.seg[idx], fl, points)
 
     def rhs_at(self, idx: np.ndarray, t: np.ndarray, y: np.ndarray,
                flight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -532,7 +558,8 @@ class _Run:
         if self.mode == 'apex':
             self.done[idx] = True
             return
-        self.integ.attach(idx, self.y, self.flight, self.y[idx, 1] - self.lift_y[idx])
+        self.integ.attach(idx, self.y, self.flight, self.y[idx, 1] - self.lift_y[idx],
+                          None if self.points is None else self.points.take(idx))
         for k in idx:
             self.events[k].append((float(self.t[k]), 'attach'))
         self.refresh(idx)

@@ -62,8 +62,8 @@ def format_report(cal: Calibration, rec: Recording, notes: Sequence[str] = ()) -
     lines = [f'calibration from {", ".join(rec.inputs)}',
              f'{len(rec.jumps)} jumps used, {len(rec.skipped)} skipped',
              *(f'  skipped: {s}' for s in rec.skipped), *notes,
-             f'{cal.n_residuals} residuals, {cal.evaluations} model evaluations, '
-             f'{cal.elapsed:.1f} s',
+             f'{cal.n_residuals} residuals, {cal.evaluations} batched evaluations (each the '
+             f'estimate and its Jacobian steps), {cal.elapsed:.1f} s',
              f'cost {cal.cost_before:.6g} -> {cal.cost_after:.6g} '
              f'(reduced chi-square {cal.reduced_chi2:.3f})', '',
              f'{"parameter":<16}{"start":>12}{"estimate":>12}{"95% CI low":>13}'

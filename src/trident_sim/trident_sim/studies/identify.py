@@ -31,6 +31,7 @@ from trident_common.pulse import Pulse
 from trident_sim.controller import PulseCommand, pd_torque_array
 from trident_sim.integrator import BatchIntegrator, PulseArrays, rest_state
 from trident_sim.params import ParamError, RobotParams
+from trident_sim.point_params import PointParams
 from trident_sim.studies.recordings import MIN_JUMPS, MeasuredJump
 
 CORRELATED = 0.95  # |correlation| above which two estimates are not separately identified
@@ -117,27 +118,48 @@ def simulate_jumps(params: RobotParams, jumps: Sequence[MeasuredJump], *, rtol: 
 
     :raises FloatingPointError: if the integration fails.
     """
+    return simulate_variants([params], jumps, rtol=rtol, atol=atol)[0]
+
+
+def simulate_variants(variants: Sequence[RobotParams], jumps: Sequence[MeasuredJump], *,
+                      rtol: float = 1e-6, atol: float = 1e-9) -> list[Simulated]:
+    """Simulate every jump under each parameter set, all in one batch (len(variants) * N points).
+
+    The variants may differ only in :data:`~trident_sim.point_params.POINT_FIELDS` (the
+    fittable scalars): a fit's estimate and its finite-difference steps. One batch costs
+    about as much as one variant's (the integrator's cost is per step, not per point).
+
+    :raises FloatingPointError: if the integration fails.
+    :raises ValueError: if the variants differ in another field.
+    """
     n = len(jumps)
+    v = len(variants)
     # No rest: the head is pinned in stance once the command is over, so the net rise is
     # known at the end of extension, and the stuck-link drag makes the rest costly to step.
-    pulses = PulseArrays(*(np.array([getattr(j.pulse, f) for j in jumps], float)
-                           for f in ('gamma_max', 'omega_c', 'omega_e')), np.zeros(n))
-    y0 = rest_state(n, np.array([j.theta0 for j in jumps]))
-    out = BatchIntegrator(params, rtol=rtol, atol=atol).run(pulses, y0, mode='climb',
-                                                             record=True)
-    gammas, currents, weights, apex = [], [], [], np.zeros(n)
-    for k, jump in enumerate(jumps):
-        tr = out.traces[k]
-        y = np.array(tr.y)
-        t = np.array(tr.t)
-        gammas.append(joint_angles_at(jump.t, t, y))
-        currents.append(motor_currents_at(params, jump.pulse, jump.t_current, t, y))
-        weights.append(landing_taper(jump.t_current,
-                                     [te for te, what in out.events[k] if what == 'attach']))
-        # Beyond the end of the run (the command is over) the head holds where it is.
-        apex[k] = np.max(np.interp(jump.t_head, t, y[:, 1])) - y0[k, 1]
-    return Simulated(gammas, currents, weights, apex, out.y[:, 0] - y0[:, 0],
-                     out.y[:, 1] - y0[:, 1])
+    pulses = PulseArrays(*(np.tile([getattr(j.pulse, f) for j in jumps], v).astype(float)
+                           for f in ('gamma_max', 'omega_c', 'omega_e')), np.zeros(v * n))
+    y0 = rest_state(v * n, np.tile(np.array([j.theta0 for j in jumps]), (v, 1)))
+    points = None if v == 1 else PointParams.of([p for p in variants for _ in jumps])
+    out = BatchIntegrator(variants[0], rtol=rtol, atol=atol).run(
+        pulses, y0, mode='climb', record=True, points=points)
+    sims = []
+    for i, params in enumerate(variants):
+        gammas, currents, weights, apex = [], [], [], np.zeros(n)
+        for k, jump in enumerate(jumps):
+            row = i * n + k
+            tr = out.traces[row]
+            y = np.array(tr.y)
+            t = np.array(tr.t)
+            gammas.append(joint_angles_at(jump.t, t, y))
+            currents.append(motor_currents_at(params, jump.pulse, jump.t_current, t, y))
+            weights.append(landing_taper(jump.t_current, [te for te, what in out.events[row]
+                                                          if what == 'attach']))
+            # Beyond the end of the run (the command is over) the head holds where it is.
+            apex[k] = np.max(np.interp(jump.t_head, t, y[:, 1])) - y0[row, 1]
+        rows = slice(i * n, (i + 1) * n)
+        sims.append(Simulated(gammas, currents, weights, apex,
+                              out.y[rows, 0] - y0[rows, 0], out.y[rows, 1] - y0[rows, 1]))
+    return sims
 
 
 LANDING_TAPER = 0.01  # [s] current residuals are tapered to 0 over this, either side a landing
@@ -302,6 +324,25 @@ def _check_names(fit: Sequence[str]) -> list[FitParameter]:
     return [FIT_PARAMETERS[n] for n in fit]
 
 
+# Forward-difference step of the Jacobian, relative (times max(1, |u|)) in the search
+# variable u: 1% of a typical size, well above the integrator's jitter and wide enough to
+# average over the small steps the hybrid events leave in the residuals.
+FD_STEP = 1e-2
+
+
+def fd_steps(u: np.ndarray, lo: np.ndarray, hi: np.ndarray, rel: float) -> np.ndarray:
+    """Return forward-difference steps at ``u``, turned back where they would leave the bounds.
+
+    As least_squares' own '2-point' scheme: ``rel * max(1, |u|)`` with the sign of ``u``,
+    the other way where ``u + h`` is beyond ``hi`` (or below ``lo``), and the step actually
+    representable in floating point.
+    """
+    h = rel * np.where(u >= 0.0, 1.0, -1.0) * np.maximum(1.0, np.abs(u))
+    out = (u + h > hi) | (u + h < lo)
+    h = np.where(out, -h, h)
+    return (u + h) - u
+
+
 def calibrate(base: RobotParams, jumps: Sequence[MeasuredJump], fit: Sequence[str] = DEFAULT_FIT,
               *, noise: Noise | None = None, rtol: float = 1e-6, max_evaluations: int = 200,
               progress: Callable[[int, float], None] | None = None) -> Calibration:
@@ -330,33 +371,55 @@ def calibrate(base: RobotParams, jumps: Sequence[MeasuredJump], fit: Sequence[st
             p = spec.apply(p, base, float(value))
         return p
 
-    def simulate(u: np.ndarray) -> Simulated:
+    def simulate(*us: np.ndarray) -> list[Simulated]:
         try:
-            return simulate_jumps(robot(u), jumps, rtol=rtol, atol=rtol * 1e-3)
+            return simulate_variants([robot(u) for u in us], jumps, rtol=rtol,
+                                     atol=rtol * 1e-3)
         except (FloatingPointError, ParamError) as exc:
-            raise FitError(f'simulation failed at {_describe(specs, (u - 1.0) * typical)}: '
-                           f'{exc}') from None
+            where = '; '.join(_describe(specs, (u - 1.0) * typical) for u in us)
+            raise FitError(f'simulation failed at {where}: {exc}') from None
 
-    def fun(u: np.ndarray) -> np.ndarray:
-        calls[0] += 1
-        r = residual_vector(simulate(u), jumps, noise)
+    def residuals(sim: Simulated, u: np.ndarray) -> np.ndarray:
+        r = residual_vector(sim, jumps, noise)
         if not np.all(np.isfinite(r)):
             raise FitError(f'non-finite residuals at {_describe(specs, (u - 1.0) * typical)}')
-        if progress is not None:
-            progress(calls[0], 0.5 * float(r @ r))
         return r
 
+    # u -> (residuals, simulation, Jacobian) of the latest batches: least_squares asks for
+    # fun(u) and then jac(u) at the same u, and the result's u was evaluated before.
+    evaluated: dict[bytes, tuple[np.ndarray, Simulated, np.ndarray]] = {}
+
+    def evaluate(u: np.ndarray) -> tuple[np.ndarray, Simulated, np.ndarray]:
+        key = u.tobytes()
+        if key in evaluated:
+            return evaluated[key]
+        # u and one forward step along each parameter in one batch: it costs about as much
+        # as u alone, and least_squares wants the Jacobian at every accepted u (a rejected
+        # trial's steps are wasted, but nearly free).
+        calls[0] += 1
+        steps = fd_steps(u, lo, hi, FD_STEP)
+        probes = [u] + [u + np.eye(u.size)[k] * steps[k] for k in range(u.size)]
+        sims = simulate(*probes)
+        r = residuals(sims[0], u)
+        jac = np.column_stack([(residuals(sim, x) - r) / h for sim, x, h
+                               in zip(sims[1:], probes[1:], steps, strict=True)])
+        if len(evaluated) >= 8:
+            evaluated.pop(next(iter(evaluated)))
+        evaluated[key] = (r, sims[0], jac)
+        if progress is not None:
+            progress(calls[0], 0.5 * float(r @ r))
+        return evaluated[key]
+
     started = time.perf_counter()
-    sim0 = simulate(u0)
-    r0 = residual_vector(sim0, jumps, noise)
-    if not np.all(np.isfinite(r0)):
-        raise FitError('non-finite residuals at the start: check the recording')
-    # Finite differences over 1% of the typical size: well above the integrator's jitter
-    # and wide enough to average over the small steps the hybrid events leave in the
-    # residuals; tolerances to match (the intervals are far wider than 1e-4).
-    res = least_squares(fun, u0, bounds=(lo, hi), diff_step=1e-2, x_scale=1.0,
-                        ftol=1e-4, xtol=1e-4, gtol=1e-6, max_nfev=max_evaluations,
-                        method='trf')
+    try:
+        r0, sim0, _ = evaluate(u0)
+    except FitError as exc:
+        if 'non-finite' in str(exc):
+            raise FitError('non-finite residuals at the start: check the recording') from None
+        raise
+    res = least_squares(lambda u: evaluate(u)[0], u0, jac=lambda u: evaluate(u)[2],
+                        bounds=(lo, hi), x_scale=1.0, ftol=1e-4, xtol=1e-4, gtol=1e-6,
+                        max_nfev=max_evaluations, method='trf')
     if res.status <= 0:
         raise FitError(f'the fit did not converge in {res.nfev} evaluations '
                        f'({res.message}); at {_describe(specs, (res.x - 1.0) * typical)}')
@@ -369,7 +432,7 @@ def calibrate(base: RobotParams, jumps: Sequence[MeasuredJump], fit: Sequence[st
                                                   [p.name for p in specs])
     estimate = (res.x - 1.0) * typical
     params = robot(res.x)
-    sim1 = simulate(res.x)
+    sim1 = evaluate(res.x)[1]
     for k, spec in enumerate(specs):
         if (res.active_mask[k] != 0) and spec.name not in flagged:
             warnings.append(f'{spec.name} ended at its bound {estimate[k]:.6g}: the interval '
@@ -378,7 +441,7 @@ def calibrate(base: RobotParams, jumps: Sequence[MeasuredJump], fit: Sequence[st
                        (u0 - 1.0) * typical, estimate, std_u * typical, corr, warnings,
                        flagged, per_jump(sim0, jumps),
                        per_jump(sim1, jumps), 0.5 * float(r0 @ r0), float(res.cost), chi2, m,
-                       float(student_t.ppf(0.975, len(jumps) - 1)), calls[0] + 2,
+                       float(student_t.ppf(0.975, len(jumps) - 1)), calls[0],
                        time.perf_counter() - started, params, base, sim0, sim1)
 
 
