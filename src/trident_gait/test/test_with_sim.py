@@ -6,7 +6,6 @@ processing every frame); the gait node only reacts to PulseStatus and the head p
 from __future__ import annotations
 
 import math
-import time
 
 import pytest
 
@@ -100,24 +99,29 @@ def robot(processes, make_node, executor, spin):
     return Robot(processes, node, executor, spin)
 
 
+def stamp(msg) -> float:
+    """Return a message's header stamp [s] (the sim's clock for every node here)."""
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
 def test_set_gait_vertical_climbs_with_alternating_lateral_motion(robot):
     x0, y0 = robot.head
-    xs_after_pulse = []
     res = robot.call(regime=1, pulses=4)  # REGIME_VERTICAL
     assert res.accepted, res.message
     assert res.effective_pulse.gamma_max == pytest.approx(90 * DEG)
-    seen = 0
-    deadline = time.monotonic() + 60.0
-    while time.monotonic() < deadline and not (len(robot.pulses) >= 4 and robot.states
-                                               and robot.states[-1].mode == 'idle'):
-        robot.executor.spin_once(timeout_sec=0.02)
-        if len(robot.pulses) > seen:  # a new pulse went out: the previous jump is over
-            seen = len(robot.pulses)
-            xs_after_pulse.append(robot.head[0])
-    robot.wait_idle(4, 5.0)
-    robot.spin(robot.executor, lambda: False, 1.0)  # last jump lands, mocap catches up
-    xs_after_pulse.append(robot.head[0])
-    x1, y1 = robot.head
+    robot.wait_idle(4, 60.0)
+    # By stamps, not arrival: a loaded test process reads the poses in late bursts. The last
+    # jump has landed 1 s of sim time after its pulse was issued (a pulse lasts < 0.5 s).
+    end = stamp(robot.pulses[-1]) + 1.0
+    assert robot.spin(robot.executor, lambda: stamp(robot.poses[-1]) > end, 20.0), robot.logs()
+
+    def x_at(t: float) -> float:
+        """Head x of the last pose stamped at or before ``t``."""
+        return [p.pose.position.x for p in robot.poses if stamp(p) <= t][-1]
+
+    # where each pulse started from (the previous jump is over by then), and the end
+    xs_after_pulse = [x_at(stamp(p)) for p in robot.pulses] + [x_at(end)]
+    x1, y1 = x_at(end), [p.pose.position.y for p in robot.poses if stamp(p) <= end][-1]
     assert y1 - y0 > 4 * 0.05, f'climbed only {y1 - y0:.3f} m'
     signs = [math.copysign(1, p.omega_c) for p in robot.pulses]
     assert signs == [1, -1, 1, -1]
