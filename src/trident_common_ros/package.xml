@@ -12,6 +12,7 @@
   <depend>trident_msgs</depend>
   <depend>builtin_interfaces</depend>
   <depend>rcl_interfaces</depend>
+  <depend>std_msgs</depend>
   <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>geometry_msgs</test_depend>

@@ -1,4 +1,4 @@
-"""One backend per namespace and domain: a host lock at once, then a DDS check during start-up.
+"""One backend per namespace and domain: a host lock at once, then a DDS check beside the start-up.
 
 Two backends serving the same ``trident/enable`` would mix two robots' topics, and a request
 (enable, disable, a lifecycle transition, a steer goal) would reach both. The check has two
@@ -7,14 +7,16 @@ parts (docs/contract.md#one-backend-per-namespace):
 - :class:`HostClaim`: an ``flock`` on a file keyed by ``ROS_DOMAIN_ID`` and namespace, held for
   the bringup's lifetime and released by the kernel when the process ends (even on kill -9).
   A second bringup on the same host is refused before it starts anything.
-- :class:`PeerCheck`: a probe node, created before any process, listens :data:`DISCOVERY_WINDOW`
-  for a server of ``trident/enable`` in the namespace (:meth:`PeerCheck.quiet`) while the
-  passive nodes start; any server seen then is another backend's (one on another host, or one
-  started without bringup), since ours is started only afterwards. Then
-  :meth:`PeerCheck.verdict` waits for our own server and refuses a second one.
+- :class:`PeerCheck`: a probe node, created before any process, subscribes to the backends'
+  claims (``trident/backend``) and counts the servers of ``trident/enable`` in the namespace
+  while every process starts. :meth:`PeerCheck.settle` returns once our backend's claim has
+  arrived and :data:`DISCOVERY_WINDOW` has passed since the probe started with no other
+  backend seen (:class:`trident_common.claim.ClaimCheck` decides); afterwards
+  :meth:`PeerCheck.findings` reports backends that appear later.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 import fcntl
 import os
 import pathlib
@@ -23,16 +25,23 @@ import time
 
 import rclpy
 from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import String
 
+from trident_bringup.launcher import LaunchError
 from trident_common import names
+from trident_common.claim import Action, BackendClaim, ClaimCheck, ClaimError, Finding, new_token
+from trident_common_ros import qos
 
 # [s] how long the probe listens before "no other backend": a fresh probe saw an already running
 # server either within its first announcements (~0.1 s) or only at the running participant's
 # next periodic one (every 3 s in Fast DDS): at most 3.2 s on a loaded host
-# (bench/bench_backend_check.py), so one period plus 1 s. It overlaps the start-up.
+# (bench/bench_backend_check.py), so one period plus 1 s. It runs beside the start-up of every
+# process; only the calls of the namespace's services wait for it.
 DISCOVERY_WINDOW = 4.0
-OWN_SERVER_TIMEOUT = 30.0  # [s] for the bringup's own backend to serve trident/enable
+OWN_CLAIM_TIMEOUT = 30.0  # [s] for the bringup's own backend to claim and serve trident/enable
+CLAIMS_PER_WAIT = 10  # claims taken at most per wait beyond the first (they are few)
 
 
 class BackendBusy(RuntimeError):
@@ -108,56 +117,77 @@ class HostClaim:
 
 
 class PeerCheck:
-    """Count the servers of ``trident/enable`` in a namespace, from before our backend starts."""
+    """Watch the claims and servers of ``trident/enable`` in a namespace, from before any start.
+
+    The probe's subscription is served only inside :meth:`wait` (no thread): the claims wait in
+    its reader meanwhile.
+    """
 
     def __init__(self, namespace: str = '/', window: float = DISCOVERY_WINDOW) -> None:
         self.namespace = names.check_namespace(namespace)
-        self.window = window
         self.service = names.absolute(names.ENABLE, self.namespace)
+        self.token = new_token()  # give it to our backend (description.with_backend_token)
         self._context = Context()
         # no signal handlers: the calling tool owns SIGINT/SIGTERM (bringup's shutdown sequence)
         rclpy.init(context=self._context, signal_handler_options=SignalHandlerOptions.NO)
         self._node = rclpy.create_node('trident_backend_probe', context=self._context,
                                        namespace=self.namespace)
-        self.started = time.monotonic()
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self._node)
+        self._bad: set[str] = set()
+        self.check = ClaimCheck(self.token, _where(self.namespace), window, time.monotonic())
+        self._node.create_subscription(String, names.BACKEND_CLAIM, self._on_claim,
+                                       qos.CLAIM_LISTENER)
+
+    def _on_claim(self, msg: String) -> None:
+        try:
+            self.check.add(BackendClaim.from_json(msg.data))
+        except ClaimError as exc:
+            if msg.data not in self._bad:  # said once; the check goes on without it
+                self._bad.add(msg.data)
+                self._node.get_logger().warning(f'ignored on {names.BACKEND_CLAIM}: {exc}')
 
     def servers(self) -> int:
         """Return how many servers of the service the probe sees now."""
         return self._node.count_services(self.service)
 
-    def quiet(self, step: float = 0.02) -> str | None:
-        """Listen until :attr:`window` seconds after the probe started; return why not, or None.
+    def wait(self, seconds: float) -> None:
+        """Take the claims that arrive within ``seconds`` (returns early after one)."""
+        self._executor.spin_once(timeout_sec=seconds)
+        for _ in range(CLAIMS_PER_WAIT):  # and any others already waiting, without waiting
+            self._executor.spin_once(timeout_sec=0.0)
 
-        Call it before starting our own backend: any server seen is another backend's.
-        """
-        while True:
-            if self.servers():
-                return self._busy()
-            if time.monotonic() - self.started >= self.window:
-                return None
-            time.sleep(step)
+    def findings(self) -> list[Finding]:
+        """Return what the probe has found since the last call (:meth:`ClaimCheck.findings`)."""
+        self.wait(0.0)
+        return self.check.findings(time.monotonic(), self.servers())
 
-    def verdict(self, timeout: float = OWN_SERVER_TIMEOUT, step: float = 0.02) -> str | None:
-        """After :meth:`quiet`, with our backend started: wait until its server is seen.
+    def settle(self, gone: Callable[[], str | None] = lambda: None,
+               timeout: float = OWN_CLAIM_TIMEOUT, step: float = 0.02) -> None:
+        """Wait until the check has settled: our claim in, the window passed, no other backend.
 
-        Return why our backend must not run (two servers: another one appeared meanwhile),
-        or None once ours is the one server, or after ``timeout`` without any (our backend did
-        not start: the caller reports that).
+        :param gone: returns why our backend cannot claim any more (its process exited), or
+            None.
+        :raises BackendBusy: another backend was seen (its claim, or a second server).
+        :raises LaunchError: our backend exited, or did not claim within ``timeout`` seconds.
         """
         deadline = time.monotonic() + timeout
         while True:
-            count = self.servers()
-            if count >= 2:
-                return self._busy()
-            if count == 1 or time.monotonic() > deadline:
-                return None
-            time.sleep(step)
-
-    def _busy(self) -> str:
-        return (f'another Trident backend already serves {_where(self.namespace)}; stop it, '
-                'or use another --namespace or ROS_DOMAIN_ID')
+            for finding in self.findings():
+                if finding.action is Action.BUSY:
+                    raise BackendBusy(finding.text)
+                if finding.action is Action.READY:
+                    return
+            why = gone()
+            if why is None and time.monotonic() > deadline:
+                why = f'did not claim {names.absolute(names.BACKEND_CLAIM, self.namespace)} ' \
+                      f'and serve {self.service} within {timeout:g} s'
+            if why is not None:
+                raise LaunchError(f'our backend {why}; nothing of the namespace was called')
+            self.wait(step)
 
     def close(self) -> None:
         """Destroy the probe node and its context."""
+        self._executor.shutdown(timeout_sec=0.0)
         self._node.destroy_node()
         rclpy.try_shutdown(context=self._context)

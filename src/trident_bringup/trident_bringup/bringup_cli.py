@@ -1,19 +1,20 @@
 """``bringup --backend sim|robot|emulator [--record]``: the launch file's node set, no ros2 launch.
 
-Refuses to start when another backend serves ``trident/enable`` in the namespace on the domain
-(:mod:`trident_bringup.backend_check`). Starts the processes of
-:func:`trident_bringup.description.describe`, brings the managed driver up (lifecycle configure,
-activate) and runs until Ctrl-C or SIGTERM; then disables the motors (``trident/enable`` false),
-takes the driver down (deactivate, cleanup: motors off, port closed), stops the nodes and the
-recorder last, and leaves nothing running.
+Starts the processes of :func:`trident_bringup.description.describe` at once, beside a check
+that no other backend serves ``trident/enable`` in the namespace on the domain
+(:mod:`trident_bringup.backend_check`; refused: exit 1). Once it has settled, brings the managed
+driver up (lifecycle configure, activate) and runs until Ctrl-C or SIGTERM, still watching for
+another backend (an older one makes ours yield); then disables the motors (``trident/enable``
+false), takes the driver down (deactivate, cleanup: motors off, port closed), stops the nodes
+and the recorder last, and leaves nothing running.
 """
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 import pathlib
 import signal
 import sys
-import time
 
 from trident_bringup.backend_check import BackendBusy, HostClaim, PeerCheck
 from trident_bringup.description import (
@@ -21,12 +22,15 @@ from trident_bringup.description import (
     BringupOptions,
     DescriptionError,
     describe,
+    is_backend,
     published_topics,
+    with_backend_token,
 )
 from trident_bringup.launcher import Bringup, LaunchError
 from trident_bringup.lifecycle import LifecycleError, change_state, managed
 from trident_bringup.motors import MotorCommandError, set_motors
 from trident_bringup.readiness import wait_for_subscriber
+from trident_common.claim import Action
 
 RECORDER_WAIT = 30.0  # [s] for the recorder to subscribe to every bringup topic
 
@@ -68,41 +72,49 @@ def take_down(nodes: list[str], namespace: str = '/') -> str:
     return '\n'.join(text)
 
 
-# What acts on the robot, serves its services or feeds its controller: started only once the
-# probe found no other backend (a second gait_node would take the other robot's steer goals, a
-# second emulator or mocap_node feed its gait_node markers or head poses). The others (recorder,
-# state_publisher, visualizer) at most mirror the robot's own topics while the probe listens.
-ACTING_PACKAGES = frozenset({'trident_sim', 'trident_driver', 'trident_emulator',
-                             'trident_mocap', 'trident_gait'})
+def start_checked(bringup: Bringup, peers: PeerCheck) -> None:
+    """Start every process of ``bringup`` at once; return when ``peers`` has settled.
 
+    ``peers`` was created before (its discovery window runs from then, beside the processes'
+    start-up), and ``bringup``'s backend claims under ``peers.token``
+    (:func:`~trident_bringup.description.with_backend_token`). Until the check has settled
+    nothing calls a service of the namespace: an enable or a lifecycle transition would reach
+    another robot too (docs/contract.md#one-backend-per-namespace).
 
-def start_checked(bringup: Bringup, namespace: str = '/') -> None:
-    """Start ``bringup`` once a probe has found no other backend in ``namespace``.
-
-    The passive nodes start at once; the backend, the emulator and gait_node once the probe has
-    listened its discovery window without seeing a server of ``trident/enable`` (so any server
-    it saw was another's); then returns when our backend's server is the only one
-    (docs/contract.md#one-backend-per-namespace). Until then nothing calls a service of the
-    namespace: an enable or a lifecycle transition would reach the other robot too.
-
-    :raises BackendBusy: another backend serves it; our processes are then stopped WITHOUT the
-        disable call and the lifecycle take-down, which would reach the other robot as well.
-    :raises LaunchError: as :meth:`Bringup.start`.
+    :raises BackendBusy: another backend serves the namespace; our processes are then stopped
+        WITHOUT the disable call and the lifecycle take-down, which would reach it as well.
+    :raises LaunchError: as :meth:`Bringup.start`, or our backend exited or did not claim
+        (stopped the same way).
     """
-    acting = [s for s in bringup.specs if s.package in ACTING_PACKAGES]
-    peers = PeerCheck(namespace)  # first: its window starts before any process
+    take_down, bringup.disable_motors = bringup.disable_motors, None  # no call before settled
+    backend = [s for s in bringup.specs if is_backend(s)]
+
+    def gone() -> str | None:
+        ended = [r for r in bringup.exited() if r.spec in backend]
+        return f'{ended[0].label} exited ({ended[0].process.returncode})' if ended else None
+
+    bringup.start()  # on a LaunchError it has stopped them all (without the disable call)
     try:
-        bringup.start([s for s in bringup.specs if s not in acting])
-        busy = peers.quiet()
-        if busy is None:
-            bringup.start(acting)
-            busy = peers.verdict()
-    finally:
-        peers.close()
-    if busy is not None:
-        bringup.disable_motors = None
+        peers.settle(gone)
+    except (BackendBusy, LaunchError):
         bringup.stop()
-        raise BackendBusy(busy)
+        raise
+    bringup.disable_motors = take_down
+
+
+def watch_peers(peers: PeerCheck, bringup: Bringup, report: Callable[[str], None]) -> None:
+    """Report a backend that appeared in the namespace after the check; yield to an older one.
+
+    :raises BackendBusy: an older claim appeared, so ours yields: our processes are stopped
+        without the disable call and the lifecycle take-down. A newer one is only reported
+        (it yields: docs/contract.md#one-backend-per-namespace).
+    """
+    for finding in peers.findings():
+        if finding.action is Action.YIELD:
+            bringup.disable_motors = None
+            bringup.stop()
+            raise BackendBusy(finding.text)
+        report(f'warning: {finding.text}')
 
 
 def main(args: list[str] | None = None) -> int:
@@ -125,11 +137,21 @@ def main(args: list[str] | None = None) -> int:
     stop: list[int] = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, _frame: stop.append(signum))
-    bringup = Bringup(specs, log_dir=args_ns.log_dir,
+    peers = PeerCheck(ns)  # first: its discovery window starts before any process
+    bringup = Bringup(with_backend_token(specs, peers.token), log_dir=args_ns.log_dir,
                       disable_motors=lambda: take_down(lifecycle_nodes, ns),
                       report=lambda text: print(text, flush=True))
     try:
-        start_checked(bringup, ns)
+        return _run(bringup, peers, lifecycle_nodes, options, args_ns.record, stop)
+    finally:
+        peers.close()
+        claim.release()
+
+
+def _run(bringup: Bringup, peers: PeerCheck, lifecycle_nodes: list[str],
+         options: BringupOptions, record: bool, stop: list[int]) -> int:
+    try:
+        start_checked(bringup, peers)
         for name in lifecycle_nodes:
             print('bringup: lifecycle: ' + change_state(name, ['configure', 'activate']),
                   flush=True)
@@ -140,7 +162,7 @@ def main(args: list[str] | None = None) -> int:
         print(f'bringup: {exc}', file=sys.stderr)
         bringup.stop()
         return 1
-    if args_ns.record:
+    if record:
         missing = wait_for_subscriber('trident_recorder', published_topics(options),
                                       RECORDER_WAIT)
         print('bringup: recording every topic' if not missing else
@@ -148,7 +170,13 @@ def main(args: list[str] | None = None) -> int:
     print('bringup: running; Ctrl-C to stop', flush=True)
     reported: set[int] = set()
     while not stop:
-        time.sleep(0.2)
+        peers.wait(0.2)  # returns early on a claim
+        try:
+            watch_peers(peers, bringup, lambda text: print(f'bringup: {text}', file=sys.stderr,
+                                                           flush=True))
+        except BackendBusy as exc:  # ours yielded: stopped without a disable
+            print(f'bringup: {exc}; stopped without disabling', file=sys.stderr, flush=True)
+            return 1
         for run in bringup.exited():
             if run.process.pid not in reported:
                 reported.add(run.process.pid)
@@ -156,5 +184,4 @@ def main(args: list[str] | None = None) -> int:
                       f'{run.log or "its output above"}', file=sys.stderr, flush=True)
     print('bringup: shutting down', flush=True)
     bringup.stop()
-    claim.release()
     return 0

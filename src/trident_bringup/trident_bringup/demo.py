@@ -14,8 +14,8 @@ import subprocess
 import sys
 import time
 
-from trident_bringup.backend_check import BackendBusy, HostClaim
-from trident_bringup.bringup_cli import RECORDER_WAIT, disable_motors, start_checked
+from trident_bringup.backend_check import BackendBusy, HostClaim, PeerCheck
+from trident_bringup.bringup_cli import RECORDER_WAIT, disable_motors, start_checked, watch_peers
 from trident_bringup.demo_report import plot_jumps, plot_path, read_digest, summary_text
 from trident_bringup.description import (
     Backend,
@@ -23,6 +23,7 @@ from trident_bringup.description import (
     DescriptionError,
     describe,
     published_topics,
+    with_backend_token,
 )
 from trident_bringup.launcher import Bringup, LaunchError, executable_path
 from trident_bringup.motors import MotorCommandError, set_motors
@@ -135,21 +136,24 @@ def main(args: list[str] | None = None) -> int:
     say(f'== 1. bringup (logs in {out / "logs"})')
     say(f'$ ros2 run trident_bringup bringup --backend sim --record --bag {bag} '
         f'--real-time-factor {ns.real_time_factor:g}')
-    bringup = Bringup(specs, log_dir=out / 'logs',
+    peers = PeerCheck()  # first: its discovery window starts before any process
+    bringup = Bringup(with_backend_token(specs, peers.token), log_dir=out / 'logs',
                       disable_motors=disable_motors,
                       report=lambda text: say('  ' + text))
     steer_code, steer_lines = 1, []
     try:
-        start_checked(bringup)  # returns once no other backend serves trident/enable
+        start_checked(bringup, peers)  # returns once no other backend serves trident/enable
         missing = wait_for_subscriber('trident_recorder', published_topics(options),
                                       RECORDER_WAIT)
         say(f'  warning: the recorder is not yet on {", ".join(missing)}' if missing
             else '  recorder subscribed to every topic of the node set')
+        watch_peers(peers, bringup, lambda text: say('  ' + text))  # one appeared meanwhile?
         say('== 2. enable the motors')
         say("$ ros2 service call /trident/enable std_srvs/srv/SetBool '{data: true}'")
         say('  ' + set_motors(True, timeout=30.0))
         say('== 3. steer to the goal around the obstacle')
         steer_code, steer_lines = steer(ns, obstacles, out / 'steer.log')
+        watch_peers(peers, bringup, lambda text: say('  ' + text))
     except BackendBusy as exc:  # our nodes are already stopped, without a disable
         print(f'demo: {exc}', file=sys.stderr)
         return 1
@@ -160,6 +164,7 @@ def main(args: list[str] | None = None) -> int:
     finally:
         say('== 4. stop: motors off first, then the nodes, the recorder last')
         bringup.stop()
+        peers.close()
     if not (bag / 'metadata.yaml').is_file():
         print(f'demo: no complete bag in {bag}; try: ros2 run trident_bringup record '
               f'--recover {bag}', file=sys.stderr)

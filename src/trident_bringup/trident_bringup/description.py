@@ -258,11 +258,30 @@ def describe(options: BringupOptions) -> list[NodeSpec]:
     return [dataclasses.replace(s, namespace=ns) for s in specs]
 
 
+BACKEND_NODES = frozenset({('trident_sim', 'sim_node'), ('trident_driver', 'driver_node')})
+
+
+def is_backend(spec: NodeSpec) -> bool:
+    """Whether ``spec`` is the backend node (it serves ``trident/enable`` and claims the name)."""
+    return (spec.package, spec.executable) in BACKEND_NODES
+
+
+def with_backend_token(specs: list[NodeSpec], token: str) -> list[NodeSpec]:
+    """Return ``specs`` with the backend claiming its namespace under ``token``.
+
+    The bringup's probe tells its own backend's claim from another's by this token
+    (docs/contract.md#one-backend-per-namespace).
+    """
+    return [dataclasses.replace(s, parameters={**s.parameters, 'backend_token': token})
+            if is_backend(s) else s for s in specs]
+
+
 def published_topics(options: BringupOptions) -> tuple[str, ...]:
     """Return the topics the described nodes publish (the recorder waits to be on all)."""
     relative = (names.JOINT_STATES, names.MOTOR_STATE, names.PULSE_STATUS, names.DIAGNOSTICS,
               names.HEAD_POSE, names.JUMP_METRICS, names.GAIT_PULSE, names.GAIT_STATE,
-              names.TF, names.TF_STATIC, names.ROBOT_DESCRIPTION, names.VISUALIZATION)
+              names.TF, names.TF_STATIC, names.ROBOT_DESCRIPTION, names.VISUALIZATION,
+              names.BACKEND_CLAIM)
     # On the robot the lab's Vicon bridge publishes the markers, not a described node.
     relative += () if options.backend is Backend.ROBOT else (names.MOCAP_MARKERS,)
     return tuple(names.absolute(t, options.ros_namespace) for t in relative)

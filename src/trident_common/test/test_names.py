@@ -10,7 +10,8 @@ def test_every_robot_name_is_relative_and_the_global_ones_absolute():
     relative = [names.JOINT_STATES, names.GAIT_PULSE, names.PULSE_STATUS, names.MOTOR_STATE,
                 names.MOCAP_MARKERS, names.HEAD_POSE, names.JUMP_METRICS, names.GAIT_STATE,
                 names.DIAGNOSTICS, names.ROBOT_DESCRIPTION, names.VISUALIZATION,
-                names.STEER_PLAN, names.SET_GAIT, names.ENABLE, names.ESTOP, names.STEER]
+                names.STEER_PLAN, names.BACKEND_CLAIM, names.SET_GAIT, names.ENABLE, names.ESTOP,
+                names.STEER]
     assert not [n for n in relative if n.startswith('/')]
     assert all(n.startswith('/') for n in (names.TF, names.TF_STATIC, names.CLOCK))
 

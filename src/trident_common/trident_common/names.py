@@ -32,6 +32,8 @@ TF = '/tf'
 TF_STATIC = '/tf_static'
 VISUALIZATION = 'trident/visualization'
 STEER_PLAN = 'trident/steer_plan'
+# Each backend's latched claim on its namespace (trident_common.claim)
+BACKEND_CLAIM = 'trident/backend'
 
 # Services
 SET_GAIT = 'trident/set_gait'

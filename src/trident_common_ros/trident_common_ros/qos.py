@@ -47,6 +47,13 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
+# trident/backend: each backend's claim, latched (LATCHED); the probe's reader is deeper, so
+# the claims of several backends arriving together are all kept
+# (docs/contract.md#one-backend-per-namespace).
+CLAIM_LISTENER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                            reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
 # /tf and /tf_static: tf2_ros's TransformBroadcaster and StaticTransformBroadcaster profiles.
 TF = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                 reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)

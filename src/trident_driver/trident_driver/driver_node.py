@@ -35,6 +35,7 @@ from trident_common import names
 from trident_common.pulse import DISABLED_REASON, ESTOP_REASON, StatusEvent
 from trident_common.robot import default_robot
 from trident_common_ros import qos
+from trident_common_ros.claim import TOKEN_PARAMETER, publish_claim
 from trident_common_ros.convert import pulse_from_msg
 from trident_common_ros.parameters import declare_parameters
 from trident_common_ros.shutdown import spin_node
@@ -147,6 +148,8 @@ class DriverNode(LifecycleNode):
         self.create_service(SetBool, names.ENABLE, self._on_enable,
                             callback_group=ReentrantCallbackGroup())
         self.create_service(Trigger, names.ESTOP, self._on_estop)
+        # served (in any lifecycle state): now claim the namespace
+        self._claim, self._claim_pub = publish_claim(self)
         self._guard = self.create_guard_condition(self._drain)
         self.create_timer(TICK_PERIOD, self._tick)
         self.create_timer(1.0, self._publish_diagnostics)
@@ -244,6 +247,7 @@ class DriverNode(LifecycleNode):
             ('autostart', True, _descriptor(
                 'configure and activate at start (false: wait for lifecycle transitions, as '
                 'bringup drives them)', read_only=True)),
+            TOKEN_PARAMETER,
         ])
 
     def _validate_parameters(self, params: list[Parameter]) -> SetParametersResult:

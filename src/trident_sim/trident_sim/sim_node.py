@@ -27,6 +27,7 @@ from trident_common import names
 from trident_common.frames import WALL_ORIGIN, WALL_TILT
 from trident_common.robot import default_robot
 from trident_common_ros import qos
+from trident_common_ros.claim import TOKEN_PARAMETER, publish_claim
 from trident_common_ros.convert import pulse_from_msg, stamp_from_ns, stamp_from_seconds
 from trident_common_ros.parameters import ParameterError, declare_parameters
 from trident_common_ros.shutdown import spin_node
@@ -96,6 +97,7 @@ class SimNode(Node):
         self.create_subscription(GaitPulse, names.GAIT_PULSE, self._on_pulse, qos.COMMAND)
         self.create_service(SetBool, names.ENABLE, self._on_enable)
         self.create_service(Trigger, names.ESTOP, self._on_estop)
+        self._claim, self._claim_pub = publish_claim(self)  # served: now claim the namespace
         self._step_timer = self.create_timer(self._timer_period(), self._on_step)
         self.create_timer(1.0, self._publish_diagnostics)
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -159,6 +161,7 @@ class SimNode(Node):
             ('frame_prefix', '', ParameterDescriptor(
                 description="prefix of this robot's frame ids, e.g. 'r1/' (r1/head_truth)",
                 read_only=True)),
+            TOKEN_PARAMETER,
         ])
 
     def _robot_params(self, changes: dict[str, object]) -> RobotParams:
