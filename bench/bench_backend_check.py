@@ -4,11 +4,13 @@ Run: python bench/bench_backend_check.py [--probes 15] [--starts 3]
 
 1. Discovery: a sim_node runs in a namespace; each of ``--probes`` fresh processes creates a
    probe node and times, from its rclpy.init, until it sees that node's ``trident/enable``
-   server. This bounds the DDS check's listening window (trident_bringup.backend_check).
-2. Start to ready: ``bringup --backend sim --namespace N`` from launch to its ``bringup:
-   running`` line (printed once its own backend serves and the check is done), ``--starts``
-   times. Baseline in the same run: the old check alone, a 5 s ``wait_for_service`` that every
-   start paid before it started anything.
+   server. This bounds the DDS check's discovery window (trident_bringup.backend_check).
+2. Start to ready, ``--starts`` times each, alternated: from launch until the ``bringup:
+   running`` line of ``bringup --backend sim --namespace N`` (the check beside the start-up:
+   every process at once, ready once our claim is in and the window has passed), against the
+   baseline in the same run: the former sequence (:data:`OLD_BRINGUP`: the probe, the passive
+   nodes, the 4 s window, only then the backend, mocap and gait, ready once our server is seen),
+   run from the same library pieces.
 
 Own ROS domain per run (ROS_DOMAIN_ID from the pid), localhost discovery, as the tests.
 """
@@ -37,17 +39,35 @@ while not node.count_services({NS + '/trident/enable'!r}) and time.monotonic() -
     time.sleep(0.005)
 print(time.monotonic() - t0)
 """
-OLD_CHECK = f"""
+OLD_BRINGUP = f"""
+import signal
 import time
 import rclpy
 from rclpy.context import Context
-from std_srvs.srv import SetBool
+from rclpy.signals import SignalHandlerOptions
+from trident_bringup.backend_check import DISCOVERY_WINDOW
+from trident_bringup.description import BringupOptions, describe
+from trident_bringup.launcher import Bringup
+stop = []
+signal.signal(signal.SIGINT, lambda *_: stop.append(1))
 ctx = Context()
-rclpy.init(context=ctx)
-node = rclpy.create_node('bench_probe', context=ctx, namespace={NS!r})
+rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+probe = rclpy.create_node('trident_backend_probe', context=ctx, namespace={NS!r})
 t0 = time.monotonic()
-node.create_client(SetBool, 'trident/enable').wait_for_service(timeout_sec=5.0)
-print(time.monotonic() - t0)
+specs = describe(BringupOptions(namespace={NS[1:]!r}))
+acting = {{'trident_sim', 'trident_mocap', 'trident_gait'}}
+bringup = Bringup(specs, report=lambda text: print(text, flush=True))
+bringup.start([s for s in specs if s.package not in acting])
+while time.monotonic() - t0 < DISCOVERY_WINDOW:
+    assert not probe.count_services({NS + '/trident/enable'!r})
+    time.sleep(0.02)
+bringup.start([s for s in specs if s.package in acting])
+while probe.count_services({NS + '/trident/enable'!r}) != 1:
+    time.sleep(0.02)
+print('bringup: running', flush=True)
+while not stop:
+    time.sleep(0.1)
+bringup.stop()
 """
 
 
@@ -75,12 +95,11 @@ def discovery(probes: int) -> list[float]:
         sim.wait(30)
 
 
-def start_to_ready() -> float:
-    """Start bringup, return the seconds until it prints that it runs; stop it."""
+def start_to_ready(cmd: list[str]) -> float:
+    """Start a bringup, return the seconds until it prints that it runs; stop it."""
     t0 = time.monotonic()
-    proc = subprocess.Popen([sys.executable, exe('trident_bringup', 'bringup'), '--backend',
-                             'sim', '--namespace', NS[1:]], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
     ready = float('nan')
     for line in proc.stdout:
         if line.startswith('bringup: running'):
@@ -89,6 +108,13 @@ def start_to_ready() -> float:
     proc.send_signal(signal.SIGINT)
     proc.communicate(timeout=60)
     return ready
+
+
+def median_line(label: str, times: list[float]) -> str:
+    """Return ``label: median (min, max)``."""
+    times = sorted(times)
+    return (f'{label}, {len(times)} starts: median {statistics.median(times):.2f} s '
+            f'(min {times[0]:.2f}, max {times[-1]:.2f})')
 
 
 def main() -> int:
@@ -103,13 +129,17 @@ def main() -> int:
     print(f'discovery of a running backend by a fresh probe (from rclpy.init), {len(found)} '
           f'probes: median {statistics.median(found):.2f} s, max {found[-1]:.2f} s, over 1 s: '
           f'{sum(t > 1.0 for t in found)}')
-    old = run_python(OLD_CHECK)
-    starts = sorted(start_to_ready() for _ in range(ns.starts))
-    new = statistics.median(starts)
-    print(f'bringup start to ready, {len(starts)} starts: median {new:.2f} s '
-          f'(min {starts[0]:.2f}, max {starts[-1]:.2f})')
-    print(f'baseline, the old fixed check alone (before anything started): {old:.2f} s; '
-          f'ready / old check = {new / old:.2f}')
+    new_cmd = [sys.executable, exe('trident_bringup', 'bringup'), '--backend', 'sim',
+               '--namespace', NS[1:]]
+    old_cmd = [sys.executable, '-c', OLD_BRINGUP]
+    old, new = [], []
+    for _ in range(ns.starts):  # alternated: both see the same load
+        old.append(start_to_ready(old_cmd))
+        new.append(start_to_ready(new_cmd))
+    print(median_line('bringup start to ready, former sequence (window before the backend)', old))
+    print(median_line('bringup start to ready, check beside the start-up', new))
+    print(f'new / former = {statistics.median(new) / statistics.median(old):.2f}; load average '
+          f'{os.getloadavg()[0]:.1f}')
     return 0
 
 

@@ -17,6 +17,7 @@ from trident_bringup.description import (
     describe,
     emulator_port,
     published_topics,
+    with_backend_token,
 )
 from trident_bringup.launcher import command_line
 from trident_common import names
@@ -43,6 +44,16 @@ def test_backend_argument_swaps_only_the_backend():
     assert [s.param_files for s in sim[1:]] == [s.param_files for s in robot[1:]]  # ... only
     assert [dict(s.parameters, use_sim_time=None) for s in sim[1:]] == [
         dict(s.parameters, use_sim_time=None) for s in robot[1:]]
+
+
+def test_only_the_backend_gets_the_claim_token():
+    for backend in Backend:
+        specs = with_backend_token(describe(BringupOptions(backend=backend)), 'tok-1')
+        tokens = {s.executable: s.parameters.get('backend_token') for s in specs}
+        backend_exe = 'sim_node' if backend is Backend.SIM else 'driver_node'
+        assert tokens.pop(backend_exe) == 'tok-1' and set(tokens.values()) == {None}
+        assert 'backend_token:=tok-1' in next(
+            s for s in specs if s.executable == backend_exe).ros_arguments()
 
 
 def test_emulator_backend_links_the_pty_where_the_driver_opens_it():

@@ -16,7 +16,7 @@ from std_msgs.msg import String
 from trident_common import names
 from trident_common.claim import BackendClaim, ClaimError, new_token
 from trident_common_ros import qos
-from trident_common_ros.parameters import ParameterError
+from trident_common_ros.parameters import parameter_error
 
 TOKEN_PARAMETER = ('backend_token', '', ParameterDescriptor(
     description="token of this backend's claim on its namespace (trident/backend); bringup "
@@ -32,8 +32,7 @@ def publish_claim(node: Node) -> tuple[BackendClaim, Publisher]:
     try:
         claim = BackendClaim.here(token, node.get_fully_qualified_name())
     except ClaimError as err:
-        raise ParameterError(f'parameter {TOKEN_PARAMETER[0]!r} of {node.get_name()}: {err}'
-                             ) from None
+        raise parameter_error(node, TOKEN_PARAMETER[0], str(err)) from None
     publisher = node.create_publisher(String, names.BACKEND_CLAIM, qos.LATCHED)
     publisher.publish(String(data=claim.to_json()))
     return claim, publisher

@@ -113,6 +113,11 @@ def declare_parameters(node: Node, table: Table) -> dict[str, Any]:
     return values
 
 
+def parameter_error(node: Node, name: str, problem: str) -> ParameterError:
+    """Return the error of a bad start-up value, naming the node, where it came from, and why."""
+    return ParameterError(_where(node, name, problem))
+
+
 def _where(node: Node, name: str, problem: str) -> str:
     source = value_source(node, name)
     origin = f' in {source}' if source and source != '-p' else (' given by -p' if source else '')

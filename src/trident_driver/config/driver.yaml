@@ -8,3 +8,4 @@ driver_node:
     link_timeout: 0.5                  # [s] without a valid frame -> link lost
     heartbeat_period: 0.05             # [s]; a loaded host may stall 200 ms before the 250 ms firmware watchdog trips
     reader_priority: 0                 # SCHED_FIFO priority of the reader thread, 0 = normal
+    backend_token: ''                  # claim token (bringup sets its own; '' = make one up)

@@ -21,3 +21,4 @@ sim_node:
     marker_occlusion_rate: 0.0     # [-] probability per marker and frame
     random_seed: 0                 # marker noise / drop / occlusion seed
     frame_prefix: ''               # this robot's frame ids prefix, e.g. 'r1/' (r1/head_truth)
+    backend_token: ''              # claim token (bringup sets its own; '' = make one up)

@@ -321,7 +321,26 @@ def test_an_integer_for_a_double_in_the_yaml_is_accepted(processes, client, exec
     assert [(v.type, v.double_value) for v in reply.values] == [(3, 0.0), (3, 2.0)]  # DOUBLE
 
 
+def test_the_node_claims_its_namespace_latched_with_the_given_token(
+        processes, client, executor, spin, make_node):
+    from std_msgs.msg import String
+
+    from trident_common.claim import BackendClaim
+
+    proc = connect(processes, client, executor, spin, 'backend_token:=tok-1')
+    late = make_node('late_claim_reader')  # subscribes after the claim went out: latched
+    executor.add_node(late)
+    claims: list[BackendClaim] = []
+    late.create_subscription(String, names.BACKEND_CLAIM,
+                             lambda m: claims.append(BackendClaim.from_json(m.data)),
+                             qos.CLAIM_LISTENER)
+    assert spin(executor, lambda: claims, 10.0)
+    assert [(c.token, c.node, c.pid) for c in claims] == [('tok-1', '/sim_node', proc.pid)]
+
+
 @pytest.mark.parametrize('body,match', [
+    ("    backend_token: 'a b'\n", "parameter 'backend_token' of sim_node in {path}: backend "
+     "token 'a b': use 1 to 64 letters, digits, _ or -"),
     ("    marker_drop_rate: 'often'\n", "parameter 'marker_drop_rate' of sim_node in {path}: "
      "expected double, got string 'often'"),
     ('    telemetry_rate: 5000.0\n', "parameter 'telemetry_rate' of sim_node in {path}: "
