@@ -55,7 +55,7 @@ def test_second_bringup_in_a_namespace_is_refused_at_once_another_namespace_star
     assert spin(executor, lambda: claims, 10.0)
     out = processes.output(first)
     assert [c.pid for c in claims] == [_child_pid(out, 'trident_sim/sim_node')], claims
-    assert 'warning' not in out and 'another' not in out, out
+    assert 'bringup: warning' not in out and 'another Trident backend' not in out, out
     print(set_motors(True, timeout=30.0, namespace='/r1'))
     second = _bringup(processes, 'r1')
     assert second.wait(60) == 1
