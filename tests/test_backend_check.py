@@ -111,7 +111,8 @@ def test_backend_started_without_bringup_is_found_over_dds_and_left_enabled(
     assert (f', pid {sim.pid}, started ') in out, out  # the hand-started one, named
     assert ('already serves /r1/trident/enable on '
             f'ROS_DOMAIN_ID={ros_domain}') in out, out
-    assert 'started trident_gait/gait_node' in out  # everything started at once,
+    assert 'started trident_sim/sim_node' in out  # everything started at once but
+    assert 'trident_gait/gait_node' not in out  # gait_node, which waits for the check,
     assert 'bringup: motors:' not in out and 'running' not in out  # stopped without a disable
     assert sim.poll() is None
     assert all(s.enabled for s in _still_enabled(node, executor, spin, '/r1'))

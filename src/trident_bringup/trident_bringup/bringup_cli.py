@@ -72,8 +72,12 @@ def take_down(nodes: list[str], namespace: str = '/') -> str:
     return '\n'.join(text)
 
 
+# Started once the check has settled (start_checked).
+COMMANDING_PACKAGES = frozenset({'trident_gait'})
+
+
 def start_checked(bringup: Bringup, peers: PeerCheck) -> None:
-    """Start every process of ``bringup`` at once; return when ``peers`` has settled.
+    """Start the processes of ``bringup`` at once, gait_node once ``peers`` has settled.
 
     ``peers`` was created before (its discovery window runs from then, beside the processes'
     start-up), and ``bringup``'s backend claims under ``peers.token``
@@ -93,12 +97,19 @@ def start_checked(bringup: Bringup, peers: PeerCheck) -> None:
         ended = [r for r in bringup.exited() if r.spec in backend]
         return f'{ended[0].label} exited ({ended[0].process.returncode})' if ended else None
 
-    bringup.start()  # on a LaunchError it has stopped them all (without the disable call)
+    # gait_node alone waits for the check: it is what turns a request into robot commands,
+    # so until then a steer goal meant for another robot in the namespace cannot reach ours
+    # and come back to that robot as our pulses. The rest only mirrors the namespace's
+    # topics meanwhile (the remaining hazard: docs/contract.md#one-backend-per-namespace).
+    later = [s for s in bringup.specs if s.package in COMMANDING_PACKAGES]
+    bringup.start([s for s in bringup.specs if s not in later])  # a LaunchError stops all
     try:
         peers.settle(gone)
     except (BackendBusy, LaunchError):
         bringup.stop()
         raise
+    if later:
+        bringup.start(later)
     bringup.disable_motors = take_down
 
 

@@ -9,6 +9,7 @@ import json
 import pytest
 
 from trident_common.claim import (
+    NAME_GRACE,
     Action,
     BackendClaim,
     ClaimCheck,
@@ -88,10 +89,21 @@ def test_another_backend_during_the_check_refuses_the_start_naming_it():
     assert busy[0].text.startswith('another Trident backend (/r1/sim_node on host lab2, pid '
                                    '4242, started 2001-09-09 01:46:40 UTC) already serves '
                                    f'{WHERE}')
-    # a second server without a claim (a backend that publishes none) refuses it too
+    # a second server without a claim (a backend that publishes none) refuses it too, once
+    # its claim has had NAME_GRACE to arrive (the claim would name it)
     unclaimed = ClaimCheck('ours', WHERE, WINDOW, started=100.0)
     unclaimed.add(claim('ours', 5.0))
-    assert [f.action for f in unclaimed.findings(104.0, servers=2)] == [Action.BUSY]
+    assert unclaimed.findings(104.0, servers=2) == []
+    assert unclaimed.findings(104.0 + 0.9 * NAME_GRACE, servers=2) == []
+    busy = unclaimed.findings(104.0 + NAME_GRACE, servers=2)
+    assert [f.action for f in busy] == [Action.BUSY]
+    assert busy[0].text.startswith(f'another Trident backend already serves {WHERE}')
+    # ... and its claim, arriving within the grace, is named
+    late = ClaimCheck('ours', WHERE, WINDOW, started=100.0)
+    late.add(claim('ours', 5.0))
+    assert late.findings(101.0, servers=2) == []
+    late.add(claim('theirs', 1.0e9, pid=4242, host='lab2'))
+    assert 'host lab2, pid 4242' in late.findings(101.5, servers=2)[0].text
 
 
 def test_after_the_check_an_older_claim_makes_ours_yield_a_newer_one_is_warned_about():

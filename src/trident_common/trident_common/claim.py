@@ -27,6 +27,11 @@ class ClaimError(ValueError):
     """A claim message or a token that is not what a backend publishes; the text says why."""
 
 
+# [s] a second server seen without a claim is refused after this, if its claim is not in by
+# then (a backend that publishes none); the claim names the other backend's host and pid.
+NAME_GRACE = 1.0
+
+
 def new_token() -> str:
     """Return a fresh claim token (a uuid4 with dashes: ``-p`` never reads it as a number)."""
     return str(uuid.uuid4())
@@ -134,6 +139,7 @@ class ClaimCheck:
         self.settled = False
         self._reported: set[str] = set()
         self._extra_server = False  # a second server without a claim was reported
+        self._second_seen: float | None = None  # [s] when a second server was first seen
 
     @property
     def own(self) -> BackendClaim | None:
@@ -184,6 +190,13 @@ class ClaimCheck:
 
     def _checking(self, now: float, servers: int) -> list[Finding]:
         foreign = self.foreign()
+        if servers >= 2 and not foreign:
+            # The second server is often seen before its claim arrives: wait a little for
+            # the claim, whose host and pid tell the user which backend to stop.
+            if self._second_seen is None:
+                self._second_seen = now
+            if now - self._second_seen < NAME_GRACE:
+                return []
         if foreign or servers >= 2:
             who = f' ({foreign[0].describe()})' if foreign else ''
             return [Finding(Action.BUSY, (
