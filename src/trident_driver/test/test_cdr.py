@@ -52,3 +52,16 @@ def test_cached_joint_state_encoder_gives_the_same_bytes(sec, nanosec, pos, vel,
 def test_cached_encoder_refuses_other_joint_counts():
     with pytest.raises(ValueError, match='for 2 joints, got 3'):
         cdr.JointStateEncoder(('a', 'b', 'c'))
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(0, 999_999_999), pair, pair, pair, finite,
+       st.booleans(), st.booleans())
+def test_cached_motor_state_encoder_deserialises_to_the_same_message(sec, nanosec, cur, duty,
+                                                                     tau, bus, en, stop):
+    raw = cdr.MotorStateEncoder().encode(sec, nanosec, cur, duty, tau, bus, en, stop)
+    assert raw == cdr.motor_state(sec, nanosec, cur, duty, tau, bus, en, stop)
+    msg = deserialize_message(raw, MotorState)  # rclpy's own reading, not the writer's
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (sec, nanosec)
+    assert (tuple(msg.current), tuple(msg.duty), tuple(msg.torque)) == (cur, duty, tau)
+    assert (msg.bus_voltage, msg.enabled, msg.estop) == (bus, en, stop)

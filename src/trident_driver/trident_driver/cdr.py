@@ -92,3 +92,22 @@ def motor_state(sec: int, nanosec: int, current: Sequence[float], duty: Sequence
     w.pack('d', bus_voltage)
     w.pack('??', enabled, estop)
     return bytes(w.buf)
+
+
+class MotorStateEncoder:
+    """Fast :func:`motor_state`: the empty frame_id and the padding are cached."""
+
+    def __init__(self) -> None:
+        self._tail = struct.Struct('<7d??')
+        reference = motor_state(1, 2, (3.0, 4.0), (5.0, 6.0), (7.0, 8.0), 9.0, True, False)
+        self._middle = reference[12:-self._tail.size]  # frame_id and the doubles' alignment
+        if self.encode(1, 2, (3.0, 4.0), (5.0, 6.0), (7.0, 8.0), 9.0, True, False) != reference:
+            raise ValueError('MotorStateEncoder does not reproduce motor_state')
+
+    def encode(self, sec: int, nanosec: int, current: Sequence[float], duty: Sequence[float],
+               torque: Sequence[float], bus_voltage: float, enabled: bool,
+               estop: bool) -> bytes:
+        """Return the same bytes as :func:`motor_state` for these values."""
+        return (_ENCAPSULATION + struct.pack('<iI', sec, nanosec) + self._middle
+                + self._tail.pack(current[0], current[1], duty[0], duty[1], torque[0],
+                                  torque[1], bus_voltage, enabled, estop))

@@ -123,6 +123,7 @@ class DriverNode(LifecycleNode):
         self._last_key = (-1, -1, -1)  # (flags, pulse_id, phase) of the last telemetry
         self._fw_rx_errors = 0  # host frames the firmware rejected (TELEMETRY.rx_errors)
         self._joint_cdr = cdr.JointStateEncoder(names.JOINT_NAMES)
+        self._motor_cdr = cdr.MotorStateEncoder()
         self._pulses = PulseQueue()
         self._fw_enabled = False
         self._estop = False  # latched on the host too, so it is reported while the link is down
@@ -349,8 +350,8 @@ class DriverNode(LifecycleNode):
         running clock fit: USB/BLE batching delays the arrival, not the stamp.
         """
         fw = self._session.firmware
-        if (not self._active or fw is None or self._session.state is not LinkState.UP
-                or not self.context.ok()):
+        # No context.ok() here (a lock per frame): a publish after Ctrl-C raises, caught below.
+        if not self._active or fw is None or self._session.state is not LinkState.UP:
             return False
         s = to_sample(t, fw.counts_per_rev, self._k_t)
         stamp_ns = round(self._clock_fit.stamp(t.fw_time_us, arrival) * 1e9) + self._ros_offset
@@ -360,9 +361,9 @@ class DriverNode(LifecycleNode):
         try:
             self._joint_pub.publish(self._joint_cdr.encode(sec, nanosec, s.position, s.velocity,
                                                            s.effort))
-            self._motor_pub.publish(cdr.motor_state(sec, nanosec, s.current, s.duty, s.effort,
-                                                    s.bus_voltage, s.enabled,
-                                                    s.estop or self._estop))
+            self._motor_pub.publish(self._motor_cdr.encode(sec, nanosec, s.current, s.duty,
+                                                           s.effort, s.bus_voltage, s.enabled,
+                                                           s.estop or self._estop))
         except _rclpy.RCLError:
             if self.context.ok():
                 raise

@@ -6,6 +6,8 @@ import math
 
 from trident_driver.messages import StatusFlag, Telemetry
 
+_ENABLED, _ESTOP = int(StatusFlag.ENABLED), int(StatusFlag.ESTOP)
+
 
 @dataclass(frozen=True)
 class JointSample:
@@ -28,8 +30,8 @@ def to_sample(t: Telemetry, counts_per_rev: float, k_t: float) -> JointSample:
     :param k_t: joint-side torque constant [N*m/A].
     """
     scale = 2.0 * math.pi / counts_per_rev
-    flags = StatusFlag(t.flags)
+    # int bit tests: building a StatusFlag per sample costs more than the rest (1 kHz)
     return JointSample((t.count1 * scale, t.count2 * scale), (t.rate1, t.rate2),
                        (k_t * t.current1, k_t * t.current2), (t.current1, t.current2),
-                       (t.duty1, t.duty2), t.bus_voltage, StatusFlag.ENABLED in flags,
-                       StatusFlag.ESTOP in flags)
+                       (t.duty1, t.duty2), t.bus_voltage, bool(t.flags & _ENABLED),
+                       bool(t.flags & _ESTOP))
