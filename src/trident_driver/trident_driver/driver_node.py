@@ -69,7 +69,11 @@ from trident_driver.transport import PortEvent, PortEventKind, SerialTransport, 
 from trident_msgs.msg import GaitPulse, MotorState, PulseStatus
 
 DEFAULT_PORT = '/dev/serial/by-id/*Teensy*'
-TICK_PERIOD = 0.02  # [s] housekeeping: heartbeats, timeouts, pulse dispatch
+# [s] housekeeping: heartbeats, timeouts, pulse dispatch. Each executor wake rebuilds rclpy's
+# wait set in Python (~1 ms here with the node's services and event handlers): at 50 Hz that
+# was about 8 % of a core. The heartbeat period bounds it from above (the tick sends them when
+# no telemetry does); pulses are also dispatched as their messages arrive.
+TICK_PERIOD_MAX = 0.05
 COMMAND_TIMEOUT = 0.5  # [s] for the ACK of ENABLE / DISABLE
 COMMAND_ATTEMPTS = 3  # ENABLE / DISABLE are idempotent: resent when the ACK is lost
 NO_ACK = 'no acknowledgement'
@@ -152,7 +156,7 @@ class DriverNode(LifecycleNode):
         # served (in any lifecycle state): now claim the namespace
         self._claim, self._claim_pub = publish_claim(self)
         self._guard = self.create_guard_condition(self._drain)
-        self.create_timer(TICK_PERIOD, self._tick)
+        self.create_timer(min(TICK_PERIOD_MAX, heartbeat), self._tick)
         self.create_timer(1.0, self._publish_diagnostics)
         self._baudrate, self._priority = baudrate, priority
         self._active = False  # lifecycle: publishing telemetry and accepting commands
