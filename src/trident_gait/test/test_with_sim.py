@@ -18,6 +18,11 @@ SIM_ARGS = ('--ros-args', '-p', 'real_time_factor:=3.0')
 GAIT_ARGS = ('--ros-args', '-p', 'input_wait:=15.0', '-p', 'use_sim_time:=true')
 
 
+def stamp(msg) -> float:
+    """Return a message's header stamp [s] (the sim's clock for every node here)."""
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
 class Robot:
     """sim_node + mocap_node + gait_node as processes, and a client node in the test."""
 
@@ -60,6 +65,17 @@ class Robot:
         p = self.poses[-1].pose.position
         return p.x, p.y
 
+    def head_at(self, t: float, timeout: float = 20.0) -> tuple[float, float]:
+        """Head (x, y) of the last pose stamped at or before sim time ``t``.
+
+        Waits for a pose stamped after ``t``: under load this process reads the poses late,
+        so the last one to have arrived is not where the robot is.
+        """
+        assert self.spin(self.executor, lambda: self.poses and stamp(self.poses[-1]) > t,
+                         timeout), self.logs()
+        p = [q for q in self.poses if stamp(q) <= t][-1].pose.position
+        return p.x, p.y
+
     def call(self, **fields):
         from trident_msgs.srv import SetGait
 
@@ -99,11 +115,6 @@ def robot(processes, make_node, executor, spin):
     return Robot(processes, node, executor, spin)
 
 
-def stamp(msg) -> float:
-    """Return a message's header stamp [s] (the sim's clock for every node here)."""
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-
-
 def test_set_gait_vertical_climbs_with_alternating_lateral_motion(robot):
     x0, y0 = robot.head
     res = robot.call(regime=1, pulses=4)  # REGIME_VERTICAL
@@ -135,13 +146,13 @@ def test_set_gait_vertical_climbs_with_alternating_lateral_motion(robot):
 def test_lateral_left_moves_left_and_lateral_right_moves_right(robot):
     for regime, sign in ((2, -1), (3, 1)):  # REGIME_LATERAL_LEFT, REGIME_LATERAL_RIGHT
         sent = len(robot.pulses)
-        x0, y0 = robot.head
         res = robot.call(regime=regime, pulses=3)
         assert res.accepted, res.message
         assert res.effective_pulse.omega_c == pytest.approx(-sign * 2000 * DEG)
         robot.wait_idle(sent + 3, 60.0)
-        robot.spin(robot.executor, lambda: False, 1.0)
-        x1, y1 = robot.head
+        # by stamps: from where the first pulse started to 1 s after going idle (landed)
+        x0, y0 = robot.head_at(stamp(robot.pulses[sent]))
+        x1, y1 = robot.head_at(stamp(robot.states[-1]) + 1.0)
         assert sign * (x1 - x0) > 3 * 0.02, f'regime {regime} moved {x1 - x0:+.3f} m'
         assert abs(y1 - y0) < 0.05  # lateral pulses barely climb (the 5 mm slip eats the rise)
 
@@ -150,17 +161,19 @@ def test_steer_cli_goes_around_an_obstacle_and_ends_inside_tolerance(robot):
     x0, y0 = robot.head
     target = (x0 + 0.1, y0 + 0.3)
     obstacle = (x0 - 0.05, y0 + 0.1, x0 + 0.15, y0 + 0.2)
-    heads = []
-    timer = robot.node.create_timer(0.01, lambda: heads.append(robot.head))
     cli = robot.processes.start('trident_gait', 'steer', '--goal', '0.1', '0.3', '--relative',
                                 '--tolerance', '0.05', '--obstacle', *map(str, obstacle),
                                 '--timeout', '100', '--ros-args', '-r', '__node:=my_steer')
     assert robot.spin(robot.executor, lambda: cli.poll() is not None, 110.0), robot.logs()
-    robot.node.destroy_timer(timer)
     out = robot.processes.output(cli)
     assert cli.returncode == 0, out + robot.logs()
     assert 'steer: reached' in out
-    assert math.dist(robot.head, target) <= 0.05 + 0.01
+    # where the robot is by the poses' stamps: 0.5 s (sim) after gait_node went idle
+    assert robot.spin(robot.executor, lambda: robot.states[-1].mode == 'idle'
+                      and any(s.mode == 'steer' for s in robot.states), 20.0), robot.logs()
+    end = stamp(robot.states[-1]) + 0.5
+    assert math.dist(robot.head_at(end), target) <= 0.05 + 0.01
+    heads = [(p.pose.position.x, p.pose.position.y) for p in robot.poses if stamp(p) <= end]
     # live progress: a line per jump
     pulses = int(out.split(' pulses, ')[0].rsplit(' ', 1)[-1])
     assert out.count('distance ') >= pulses > 5
