@@ -221,10 +221,16 @@ def test_parameter_validation_rejects_bad_values_and_applies_good_ones(
     assert not bad.successful and 'kp' in bad.reason
     assert not set_double('marker_drop_rate', 2.0).successful
     assert set_double('telemetry_rate', 50.0).successful
-    n = len(client.joints)
-    assert spin(executor, lambda: len(client.joints) > n + 40, 5.0)
-    stamps = [j.header.stamp.sec + 1e-9 * j.header.stamp.nanosec for j in client.joints[-20:]]
-    assert np.diff(stamps) == pytest.approx(np.full(19, 0.02), abs=1e-6)  # 50 Hz sim time
+
+    def steps() -> np.ndarray:
+        # the last 20 stamps: samples at 200 Hz from before the change may still be arriving
+        return np.diff([j.header.stamp.sec + 1e-9 * j.header.stamp.nanosec
+                        for j in client.joints[-20:]])
+
+    # 20 samples in a row 0.02 s of sim time apart: the rate changed to 50 Hz, by the stamps
+    assert spin(executor, lambda: len(client.joints) >= 20 and np.allclose(steps(), 0.02,
+                                                                           rtol=0, atol=1e-6),
+                10.0), steps()
 
 
 def test_simulation_error_is_reported_and_the_node_keeps_running(
