@@ -382,7 +382,9 @@ def calibrate(base: RobotParams, jumps: Sequence[MeasuredJump], fit: Sequence[st
     def residuals(sim: Simulated, u: np.ndarray) -> np.ndarray:
         r = residual_vector(sim, jumps, noise)
         if not np.all(np.isfinite(r)):
-            raise FitError(f'non-finite residuals at {_describe(specs, (u - 1.0) * typical)}')
+            at = ('the start: check the recording' if u.tobytes() == u0.tobytes() else
+                  _describe(specs, (u - 1.0) * typical))
+            raise FitError(f'non-finite residuals at {at}')
         return r
 
     # u -> (residuals, simulation, Jacobian) of the latest batches: least_squares asks for
@@ -411,12 +413,7 @@ def calibrate(base: RobotParams, jumps: Sequence[MeasuredJump], fit: Sequence[st
         return evaluated[key]
 
     started = time.perf_counter()
-    try:
-        r0, sim0, _ = evaluate(u0)
-    except FitError as exc:
-        if 'non-finite' in str(exc):
-            raise FitError('non-finite residuals at the start: check the recording') from None
-        raise
+    r0, sim0, _ = evaluate(u0)
     res = least_squares(lambda u: evaluate(u)[0], u0, jac=lambda u: evaluate(u)[2],
                         bounds=(lo, hi), x_scale=1.0, ftol=1e-4, xtol=1e-4, gtol=1e-6,
                         max_nfev=max_evaluations, method='trf')
