@@ -7,6 +7,7 @@ from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import SetBool
 
 from trident_common import names
+from trident_common_ros.services import call_idempotent, executor_spinner
 
 
 class MotorCommandError(RuntimeError):
@@ -27,14 +28,14 @@ def set_motors(enabled: bool, timeout: float = 5.0, namespace: str = '/') -> str
         client = node.create_client(SetBool, names.ENABLE)
         if not client.wait_for_service(timeout_sec=timeout):
             raise MotorCommandError(f'no backend serves {service} (waited {timeout} s)')
-        future = client.call_async(SetBool.Request(data=enabled))
         executor = rclpy.executors.SingleThreadedExecutor(context=context)
         executor.add_node(node)
-        executor.spin_until_future_complete(future, timeout_sec=timeout)
+        # enable/disable are idempotent: a request whose reply DDS lost is sent again
+        response = call_idempotent(client, SetBool.Request(data=enabled),
+                                   executor_spinner(executor), timeout)
         executor.shutdown()
-        if not future.done():
+        if response is None:
             raise MotorCommandError(f'{service} did not answer within {timeout} s')
-        response = future.result()
         if not response.success:
             raise MotorCommandError(f'{service} refused: {response.message}')
         return response.message

@@ -33,6 +33,7 @@ from std_srvs.srv import SetBool
 
 from trident_common import names
 from trident_common_ros import qos
+from trident_common_ros.services import call_idempotent
 from trident_gait.regimes import Regime
 from trident_msgs.action import Steer
 from trident_msgs.msg import Obstacle
@@ -84,13 +85,19 @@ class TridentCommander:
             self.executor.spin_once(timeout_sec=min(0.05, max(end - time.monotonic(), 0.0)))
         return bool(done())
 
-    def _call(self, client: object, request: object, timeout: float, what: str) -> object:
+    def _call(self, client: object, request: object, timeout: float, what: str,
+              idempotent: bool = False) -> object:
+        """Call ``client``; an ``idempotent`` request is sent again if its reply is lost."""
         if not self.spin_until(client.service_is_ready, timeout):
             raise CommanderError(f'no service {client.srv_name} ({what})')
-        future = client.call_async(request)
-        if not self.spin_until(future.done, timeout):
+        if idempotent:
+            reply = call_idempotent(client, request, self.spin_until, timeout)
+        else:  # SetGait: a repeat would start the gait over
+            future = client.call_async(request)
+            reply = future.result() if self.spin_until(future.done, timeout) else None
+        if reply is None:
             raise CommanderError(f'{client.srv_name} did not answer within {timeout:.1f} s')
-        return future.result()
+        return reply
 
     # ---- state --------------------------------------------------------------------------------
     def wait_until_ready(self, timeout: float = 10.0) -> bool:
@@ -110,7 +117,7 @@ class TridentCommander:
     def enable_motors(self, enabled: bool = True, timeout: float = 10.0) -> str:
         """Switch the backend's motors; return its message, CommanderError if it refused."""
         res = self._call(self._enable, SetBool.Request(data=enabled), timeout,
-                         'is a backend running?')
+                         'is a backend running?', idempotent=True)
         if not res.success:
             enable = self.node.resolve_service_name(names.ENABLE)
             raise CommanderError(f'{enable} refused: {res.message}')
