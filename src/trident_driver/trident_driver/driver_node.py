@@ -37,6 +37,7 @@ from trident_common.robot import default_robot
 from trident_common_ros import qos
 from trident_common_ros.claim import TOKEN_PARAMETER, publish_claim
 from trident_common_ros.convert import pulse_from_msg
+from trident_common_ros.gil_free import GilFreePublisher, PublishError
 from trident_common_ros.parameters import declare_parameters
 from trident_common_ros.shutdown import spin_node
 from trident_driver import cdr
@@ -142,11 +143,11 @@ class DriverNode(LifecycleNode):
         self._last_handler_error = ''
         self._handling_max = 0.0  # [s] longest read -> handled, since the last diagnostics
         self._batch_max = 0  # most packets in one read, since the last diagnostics
-        self._joint_pub = self.create_publisher(JointState, names.JOINT_STATES, qos.TELEMETRY)
-        self._motor_pub = self.create_publisher(MotorState, names.MOTOR_STATE, qos.TELEMETRY)
-        self._status_pub = self.create_publisher(PulseStatus, names.PULSE_STATUS, qos.COMMAND)
-        self._diag_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
-                                               qos.DIAGNOSTICS)
+        # Every publisher GIL-free: a DDS write that waits stops one thread, not the heartbeat.
+        self._joint_pub = self._publisher(JointState, names.JOINT_STATES, qos.TELEMETRY)
+        self._motor_pub = self._publisher(MotorState, names.MOTOR_STATE, qos.TELEMETRY)
+        self._status_pub = self._publisher(PulseStatus, names.PULSE_STATUS, qos.COMMAND)
+        self._diag_pub = self._publisher(DiagnosticArray, names.DIAGNOSTICS, qos.DIAGNOSTICS)
         self.create_subscription(GaitPulse, names.GAIT_PULSE, self._on_pulse, qos.COMMAND)
         # The enable service awaits the firmware's ACK; in its own group it leaves the default
         # (mutually exclusive) group free, so the guard condition and timers keep running.
@@ -166,6 +167,9 @@ class DriverNode(LifecycleNode):
         if self.get_parameter('autostart').value:
             self.trigger_configure()
             self.trigger_activate()
+
+    def _publisher(self, msg_type: type, topic: str, profile: object) -> GilFreePublisher:
+        return GilFreePublisher(self.create_publisher(msg_type, topic, profile))
 
     # Lifecycle
 
@@ -307,23 +311,22 @@ class DriverNode(LifecycleNode):
 
         A packet whose handling raises is reported (logged with its bytes, counted in
         diagnostics) and the next one is handled: one bad packet or handler bug must not
-        stop the only reader of the port.
+        stop the only reader of the port. Telemetry is published after ``_lock`` is released
+        and without the GIL (GilFreePublisher): a publish that waits in DDS must not hold up
+        the executor's heartbeat.
         """
         wake = False
+        outgoing: list[tuple[bytes, bytes]] = []
         with self._lock:
             for packet in packets:
                 try:
-                    wake |= self._on_packet(packet, now)
+                    wake |= self._on_packet(packet, now, outgoing)
                 except Exception as err:  # noqa: BLE001 - see the docstring
                     self._inbox.append(HandlerFailure(packet, f'{type(err).__name__}: {err}'))
                     wake = True
             # The heartbeat rides on the telemetry stream too: a starved executor (its timer
             # is the other sender) must not let the firmware's 250 ms watchdog trip.
-            done = time.monotonic()
-            beat = self._session.heartbeat(done)
-            # read -> the batch's last packet handled (published): the driver's own latency
-            self._handling_max = max(self._handling_max, done - now)
-            self._batch_max = max(self._batch_max, len(packets))
+            beat = self._session.heartbeat(time.monotonic())
         if beat:
             try:
                 self._transport.write(beat, timeout=0.0)  # never block the reader
@@ -331,8 +334,13 @@ class DriverNode(LifecycleNode):
                 pass  # the executor's next tick reports a port that cannot be written
         if wake:
             self._guard.trigger()
+        self._publish_samples(outgoing)
+        with self._lock:  # read -> the batch's last sample published: the driver's own latency
+            self._handling_max = max(self._handling_max, time.monotonic() - now)
+            self._batch_max = max(self._batch_max, len(packets))
 
-    def _on_packet(self, packet: Packet, now: float) -> bool:
+    def _on_packet(self, packet: Packet, now: float, outgoing: list[tuple[bytes, bytes]]
+                   ) -> bool:
         """Handle one packet (reader thread, lock held); True if the executor has work."""
         before = self._session.state
         message = self._session.receive(packet, now)
@@ -342,19 +350,19 @@ class DriverNode(LifecycleNode):
             wake = True
         if message is None:
             return wake
-        if not isinstance(message, Telemetry) or self._publish_telemetry(message, now):
+        if not isinstance(message, Telemetry) or self._encode_telemetry(message, now, outgoing):
             self._inbox.append(message)
             wake = True
         return wake
 
-    def _publish_telemetry(self, t: Telemetry, arrival: float) -> bool:
-        """Publish JointState + MotorState (reader thread); True if flags or phase changed.
+    def _encode_telemetry(self, t: Telemetry, arrival: float,
+                          outgoing: list[tuple[bytes, bytes]]) -> bool:
+        """Queue JointState + MotorState CDR (reader thread); True if flags or phase changed.
 
         The stamp is the firmware's sample time (``fw_time_us``) in the host clock, from the
         running clock fit: USB/BLE batching delays the arrival, not the stamp.
         """
         fw = self._session.firmware
-        # No context.ok() here (a lock per frame): a publish after Ctrl-C raises, caught below.
         if not self._active or fw is None or self._session.state is not LinkState.UP:
             return False
         s = to_sample(t, fw.counts_per_rev, self._k_t)
@@ -362,20 +370,24 @@ class DriverNode(LifecycleNode):
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
         # Pre-serialised CDR: the same bytes rclpy would produce, without its per-message
         # conversion cost (see cdr.py); this is the 1 kHz path.
-        try:
-            self._joint_pub.publish(self._joint_cdr.encode(sec, nanosec, s.position, s.velocity,
-                                                           s.effort))
-            self._motor_pub.publish(self._motor_cdr.encode(sec, nanosec, s.current, s.duty,
-                                                           s.effort, s.bus_voltage, s.enabled,
-                                                           s.estop or self._estop))
-        except _rclpy.RCLError:
-            if self.context.ok():
-                raise
-            return False  # Ctrl-C shut the context down between the check and the publish
+        outgoing.append((
+            self._joint_cdr.encode(sec, nanosec, s.position, s.velocity, s.effort),
+            self._motor_cdr.encode(sec, nanosec, s.current, s.duty, s.effort, s.bus_voltage,
+                                   s.enabled, s.estop or self._estop)))
         self._fw_rx_errors = t.rx_errors
         key = (t.flags, t.pulse_id, t.phase)
         changed, self._last_key = key != self._last_key, key
         return changed
+
+    def _publish_samples(self, outgoing: list[tuple[bytes, bytes]]) -> None:
+        # No context.ok() per frame (a lock each): a publish after Ctrl-C fails, caught here.
+        try:
+            for joint, motor in outgoing:
+                self._joint_pub.publish_cdr(joint)
+                self._motor_pub.publish_cdr(motor)
+        except (PublishError, _rclpy.InvalidHandle):
+            if self.context.ok():
+                raise
 
     def _drain(self) -> None:
         """Handle what the reader thread posted (guard-condition callback)."""
