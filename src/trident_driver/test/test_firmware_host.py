@@ -308,6 +308,7 @@ def test_driver_node_on_the_firmware_runs_a_pulse_and_reports_watchdog_estop_and
 
     from trident_common import names
     from trident_common_ros import qos
+    from trident_common_ros.services import call_idempotent
     from trident_msgs.msg import GaitPulse, MotorState, PulseStatus
 
     driver = processes.start('trident_driver', 'driver_node', '--ros-args',
@@ -329,9 +330,10 @@ def test_driver_node_on_the_firmware_runs_a_pulse_and_reports_watchdog_estop_and
 
     def call_enable(on: bool) -> SetBool.Response:
         assert spin(executor, enable.service_is_ready, 10.0), why()
-        future = enable.call_async(SetBool.Request(data=on))
-        assert spin(executor, future.done, 5.0), why()
-        return future.result()
+        reply = call_idempotent(enable, SetBool.Request(data=on),
+                                lambda done, t: spin(executor, done, t), 5.0)
+        assert reply is not None, why()
+        return reply
 
     def states(pulse_id: int) -> list[int]:
         return [s.state for s in statuses if s.id == pulse_id]
@@ -394,8 +396,9 @@ def test_driver_node_on_the_firmware_runs_a_pulse_and_reports_watchdog_estop_and
     # ESTOP latches in the firmware until the next ENABLE
     estop = node.create_client(Trigger, names.ESTOP)
     assert spin(executor, estop.service_is_ready, 5.0), why()
-    future = estop.call_async(Trigger.Request())
-    assert spin(executor, future.done, 5.0) and future.result().success, why()
+    reply = call_idempotent(estop, Trigger.Request(), lambda done, t: spin(executor, done, t),
+                            5.0)
+    assert reply is not None and reply.success, why()
     assert spin(executor, lambda: motors[-1].estop and not motors[-1].enabled, 2.0), why()
     # (the driver latches on its side at once; the firmware's word comes over the wire)
     assert spin(executor, lambda: '[fw WARN] ESTOP latched' in fw_host.output(), 2.0), why()

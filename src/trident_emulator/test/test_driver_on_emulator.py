@@ -12,6 +12,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from trident_common import names
 from trident_common_ros import qos
+from trident_common_ros.services import call_idempotent
 from trident_msgs.msg import GaitPulse, MotorState, PulseStatus
 
 pytestmark = pytest.mark.slow
@@ -84,11 +85,16 @@ class Rig:
     def logs(self) -> str:
         return '\n'.join(self.processes.output(p) for p in (self.emulator, self.driver) if p)
 
-    def call(self, client, request, timeout: float = 10.0):
+    def call(self, client, request, timeout: float = 10.0, idempotent: bool = True):
+        """Call ``client``; an idempotent request is sent again if its reply is lost."""
         assert client.wait_for_service(timeout_sec=timeout)
-        future = client.call_async(request)
-        assert self.wait(future.done, timeout), 'service call timed out'
-        return future.result()
+        if idempotent:
+            reply = call_idempotent(client, request, self.wait, timeout)
+        else:
+            future = client.call_async(request)
+            reply = future.result() if self.wait(future.done, timeout) else None
+        assert reply is not None, 'service call timed out'
+        return reply
 
     def enable(self, on: bool = True):
         return self.call(self.enable_cli, SetBool.Request(data=on))
@@ -454,7 +460,8 @@ def test_lifecycle_transitions_open_publish_disable_and_close(rig):
         return rig.call(get, GetState.Request()).current_state.label
 
     def transition(t: int) -> None:
-        assert rig.call(change, ChangeState.Request(transition=Transition(id=t))).success
+        assert rig.call(change, ChangeState.Request(transition=Transition(id=t)),
+                        idempotent=False).success
 
     assert state() == 'unconfigured'
     rig.idle(0.5)

@@ -11,6 +11,7 @@ import pytest
 
 from trident_common import names
 from trident_common_ros import qos
+from trident_common_ros.services import call_idempotent
 
 DEG = math.pi / 180
 SIM_ARGS = ('--ros-args', '-p', 'real_time_factor:=3.0')
@@ -51,8 +52,9 @@ class Robot:
         assert spin(executor, lambda: self.set_gait.service_is_ready()
                     and self.enable.service_is_ready() and self.steer.server_is_ready()
                     and self.poses, 30.0), self.logs()
-        future = self.enable.call_async(SetBool.Request(data=True))
-        assert spin(executor, future.done, 10.0) and future.result().success
+        reply = call_idempotent(self.enable, SetBool.Request(data=True),
+                                lambda done, t: spin(executor, done, t), 10.0)
+        assert reply is not None and reply.success, self.logs()
         assert spin(executor, lambda: self.motor and self.motor[-1].enabled, 10.0)
         # gait_node hears the same 200 Hz motor state; give it a few samples of 'enabled' too
         spin(executor, lambda: False, 0.3)
@@ -234,8 +236,8 @@ def test_bad_requests_are_rejected_with_the_reason(robot):
     assert below.status == GoalStatus.STATUS_ABORTED
     assert 'can only climb' in below.result.message
     # motors disabled: SetGait and steering are refused with the reason
-    future = robot.enable.call_async(SetBool.Request(data=False))
-    assert robot.spin(robot.executor, future.done, 10.0)
+    assert call_idempotent(robot.enable, SetBool.Request(data=False),
+                           lambda done, t: robot.spin(robot.executor, done, t), 10.0)
     assert robot.spin(robot.executor, lambda: not robot.motor[-1].enabled, 10.0)
     robot.spin(robot.executor, lambda: False, 0.3)
     off = robot.call(regime=1)

@@ -17,6 +17,7 @@ from tf2_msgs.msg import TFMessage
 from trident_common import names
 from trident_common.robot import default_robot
 from trident_common_ros import qos
+from trident_common_ros.services import call_idempotent
 from trident_msgs.msg import GaitPulse, PulseStatus
 from trident_sim.dynamics import link_points
 
@@ -55,8 +56,9 @@ def test_tf_from_mocap_sim_truth_and_chain_agree(processes, make_node, executor,
     assert enable.wait_for_service(timeout_sec=20.0), processes.output(sim)
     assert spin(executor, lambda: len(poses) > 10 and pub.get_subscription_count() > 0
                 and len(static) >= 2, 20.0), (len(poses), len(static), len(tf))
-    future = enable.call_async(SetBool.Request(data=True))
-    assert spin(executor, future.done, 10.0) and future.result().success
+    reply = call_idempotent(enable, SetBool.Request(data=True),
+                            lambda done, t: spin(executor, done, t), 10.0)
+    assert reply is not None and reply.success
     pub.publish(GaitPulse(id=1, gamma_max=DEG(60), omega_c=DEG(1000), omega_e=DEG(900),
                           rest_time=0.1))
     assert spin(executor, lambda: any(s.state == PulseStatus.DONE for s in status), 20.0)

@@ -20,6 +20,7 @@ from std_srvs.srv import SetBool
 from trident_common import names
 from trident_common.pulse import Pulse
 from trident_common_ros import qos
+from trident_common_ros.services import call_idempotent
 from trident_mocap.analysis import analyze, capture_from_markers
 from trident_mocap.markers import MarkerConfig
 from trident_mocap.metrics import MetricsParams, Telemetry
@@ -72,8 +73,8 @@ def test_live_metrics_from_sim_node_match_the_model_and_the_offline_analysis(
         assert enable.wait_for_service(timeout_sec=20.0), processes.output(sim)
         assert spin_until(lambda: len(got['markers']) > 20 and pub.get_subscription_count()
                           > 0, 20.0), processes.output(sim)
-        future = enable.call_async(SetBool.Request(data=True))
-        assert spin_until(future.done, 10.0) and future.result().success
+        reply = call_idempotent(enable, SetBool.Request(data=True), spin_until, 10.0)
+        assert reply is not None and reply.success
         for p in PULSES:
             pub.publish(GaitPulse(id=p.id, gamma_max=p.gamma_max, omega_c=p.omega_c,
                                   omega_e=p.omega_e, rest_time=p.rest_time))

@@ -12,6 +12,7 @@ import pytest
 from trident_common import names
 from trident_common.frames import wall_to_world
 from trident_common_ros import qos
+from trident_common_ros.services import call_idempotent
 from trident_sim.markers import marker_positions_wall
 
 DEG = math.pi / 180
@@ -53,9 +54,10 @@ def send(client, gamma_max, omega_c, omega_e=900 * DEG, rest=0.05, pid=0):
 
 
 def call(executor, spin, cli, request):
-    future = cli.call_async(request)
-    assert spin(executor, future.done, 5.0)
-    return future.result()
+    """Call an idempotent service (enable, estop, parameters), again if its reply is lost."""
+    reply = call_idempotent(cli, request, lambda done, t: spin(executor, done, t), 5.0)
+    assert reply is not None
+    return reply
 
 
 def connect(processes, client, executor, spin, *params):
