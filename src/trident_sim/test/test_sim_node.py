@@ -134,6 +134,10 @@ def test_estop_aborts_queue_latches_and_enable_clears_it(processes, client, exec
     for pid in (1, 2, 3):  # slow pulses: the first is still running at the estop
         send(client, 90 * DEG, 100 * DEG, rest=0.5, pid=pid)
     assert spin(executor, lambda: (S.COMPRESSING, '') in states(client, 1), 5.0)
+    # all three received first: a topic and a service are not ordered with each other (a
+    # CI run's pulse 3 reached the sim after the estop and was rejected, not aborted)
+    assert spin(executor, lambda: all(S.QUEUED in (st for st, _ in states(client, p))
+                                      for p in (2, 3)), 5.0), client.status
     assert call(executor, spin, client.estop, Trigger.Request()).success
     assert spin(executor, lambda: all((S.ABORTED, 'estop') in states(client, p)
                                       for p in (1, 2, 3)), 5.0), client.status
