@@ -152,11 +152,15 @@ def assert_bag_shows_the_robot(got: dict[str, list], truth: bool) -> None:
 
 def test_sim_bringup_steers_to_the_goal_records_every_topic_and_replays_to_same_metrics(
         processes, tmp_path):
-    """The live metrics equal the offline analysis of the bag and, for the first jump, the model.
+    """The offline analysis of the bag equals the model for the first jump, and the live metrics.
 
     The first jump starts from the model's rest state (hanging straight, joints at zero), so
-    ``simulate_jump`` of the first recorded pulse is its independent expectation. Bounds, from
-    the physics and the sampling (not from this run):
+    ``simulate_jump`` of the first recorded pulse is its independent expectation. It is checked
+    against the analysis of the bag, which is a complete record (the recorder is reliable); the
+    live mocap node takes its inputs best effort (qos.LIVE), so on a loaded machine it can lose
+    frames, and it flags such a jump (gap_frames, valid): a CI run's live first jump had 50
+    frames missing around the apex and a rise 5 mm low. Only an unflagged live jump is held to
+    the model and to the bag. Bounds, from the physics and the sampling (not from this run):
 
     - start: the pulse's first 1 kHz tick is the COMPRESSING stamp; the onset is the last
       telemetry sample before the torque step, so it lies in [stamp - 5 ms, stamp] (200 Hz).
@@ -169,7 +173,7 @@ def test_sim_bringup_steers_to_the_goal_records_every_topic_and_replays_to_same_
     Before the fix in trident_mocap.metrics the offline start of the first jump was the first
     marker frame of the bag when the markers joined mid-stance, not the pulse onset.
     """
-    proc = start_bringup(processes, tmp_path, '--backend', 'sim', '--real-time-factor', '2')
+    proc = start_bringup(processes, tmp_path, '--backend', 'sim', '--real-time-factor', '1')
     got = steer_and_check_the_bag(processes, tmp_path, proc, sim=True)
     bag = tmp_path / 'bag'
     live = got[topic(names.JUMP_METRICS)]
@@ -180,12 +184,22 @@ def test_sim_bringup_steers_to_the_goal_records_every_topic_and_replays_to_same_
                                              pulse.rest_time, id=pulse.id))
     compressing = next(m.header for m in got[topic(names.PULSE_STATUS)]
                        if m.id == pulse.id and m.state == 1)  # PulseStatus.COMPRESSING
-    first = live[0]
     t0 = compressing.stamp.sec + 1e-9 * compressing.stamp.nanosec
-    assert t0 - TELEMETRY - 1e-6 <= first.start_time <= t0 + 1e-6
-    assert first.apex_rise == pytest.approx(ref.apex_dy, abs=1.5e-3)
-    assert first.lateral_displacement == pytest.approx(ref.apex_dx, abs=1.5e-3)
-    assert first.duration == pytest.approx(ref.apex_time, abs=0.016)
+
+    def assert_first_jump_is_the_model(start, apex_rise, lateral, duration):
+        assert t0 - TELEMETRY - 1e-6 <= start <= t0 + 1e-6
+        assert apex_rise == pytest.approx(ref.apex_dy, abs=1.5e-3)
+        assert lateral == pytest.approx(ref.apex_dx, abs=1.5e-3)
+        assert duration == pytest.approx(ref.apex_time, abs=0.016)
+
+    original = analyse(bag, tmp_path / 'analysis-bag')
+    first = original[0]
+    assert first['valid'] == 'True' and int(first['gap_frames']) == 0
+    assert_first_jump_is_the_model(*(float(first[c]) for c in (
+        'start_time_s', 'apex_rise_m', 'lateral_displacement_m', 'duration_s')))
+    if live[0].gap_frames == 0:
+        assert_first_jump_is_the_model(live[0].start_time, live[0].apex_rise,
+                                       live[0].lateral_displacement, live[0].duration)
 
     # record -> replay -> record again -> analyse == the metrics the live mocap node published
     again = tmp_path / 'replayed'
@@ -198,10 +212,8 @@ def test_sim_bringup_steers_to_the_goal_records_every_topic_and_replays_to_same_
     assert processes.stop(rec, timeout=30) == 0
     replayed = bag_messages(again)
     assert len(replayed[topic(names.MOCAP_MARKERS)]) == len(got[topic(names.MOCAP_MARKERS)])
-    original, replay = (analyse(b, tmp_path / f'analysis-{b.name}') for b in (bag, again))
+    replay = analyse(again, tmp_path / 'analysis-replayed')
     assert replay == original  # the replayed stream carries every frame, stamp and sample
-    # offline too, the first jump starts at its pulse onset, not where the bag's markers begin
-    assert t0 - TELEMETRY - 1e-6 <= float(original[0]['start_time_s']) <= t0 + 1e-6
     assert len(replay) == len(live)
     # A jump in which the live mocap node itself missed frames (gap_frames > 0, CPU load) is
     # analysed from fewer frames live than from the bag; every other jump must agree exactly.

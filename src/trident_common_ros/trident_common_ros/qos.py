@@ -10,17 +10,26 @@ TELEMETRY = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 
-# What a live consumer of telemetry subscribes with (mocap_node's inputs, gait_node's head pose,
-# the description nodes): best effort, like rclpy's qos_profile_sensor_data, against the
-# publishers' reliable TELEMETRY (the recorder takes that and loses nothing). A reliable reader
-# that misses samples (its process stalled and its shared-memory port overflowed) delivers
-# nothing newer until the writer's next heartbeat repairs the gap, up to 3 s later in Fast DDS;
-# for control, a newer sample beats a complete history. The depth bounds how far behind a
+# What a live consumer of telemetry subscribes with (gait_node's head pose, TridentCommander):
+# best effort, like rclpy's qos_profile_sensor_data, against the publishers' reliable
+# TELEMETRY (the recorder takes that and loses nothing). A reliable reader that misses samples
+# (its process stalled and its shared-memory port overflowed) delivers nothing newer until the
+# writer's next heartbeat repairs the gap, up to 3 s later in Fast DDS; for control, a newer
+# sample beats a complete history. The depth bounds how far behind a
 # starved reader can fall (1 s of a 200 Hz stream; 2 s of Vicon at 100 Hz): beyond it the
-# oldest samples go, and mocap_node flags the gap in its live jump metrics.
+# oldest samples go.
 LIVE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
                   reliability=ReliabilityPolicy.BEST_EFFORT,
                   durability=DurabilityPolicy.VOLATILE)
+
+# What a live measurement node (mocap_node) subscribes to its inputs with: best effort like
+# LIVE, for the same reason, but as deep as TELEMETRY. It keeps every sample of a stall (5 s of
+# 200 Hz telemetry, 10 s of Vicon at 100 Hz; half that at real_time_factor 2), where LIVE's 200
+# samples lose 200 Hz telemetry in half the stall that loses 100 Hz markers: the node would
+# measure a pulse onset from the sample before the gap, early, with no frame missing to flag.
+MEASUREMENT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                         reliability=ReliabilityPolicy.BEST_EFFORT,
+                         durability=DurabilityPolicy.VOLATILE)
 
 # Commands and their status: reliable, every message matters.
 COMMAND = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,

@@ -178,11 +178,12 @@ class MocapNode(Node):
 
         msg_type, default_topic = INPUTS[self.input_type]
         self.input_topic = self._values['input_topic'] or default_topic
-        self.create_subscription(msg_type, self.input_topic, self._on_input, qos.LIVE)
+        self.create_subscription(msg_type, self.input_topic, self._on_input, qos.MEASUREMENT)
         if self._values['use_telemetry']:
             self.create_subscription(JointState, names.JOINT_STATES, self._on_joints,
-                                     qos.LIVE)
-            self.create_subscription(MotorState, names.MOTOR_STATE, self._on_motors, qos.LIVE)
+                                     qos.MEASUREMENT)
+            self.create_subscription(MotorState, names.MOTOR_STATE, self._on_motors,
+                                     qos.MEASUREMENT)
         self.pose_pub = self.create_publisher(PoseStamped, names.HEAD_POSE, qos.TELEMETRY)
         self.metrics_pub = self.create_publisher(JumpMetrics, names.JUMP_METRICS, qos.EVENTS)
         self.diag_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
