@@ -157,10 +157,11 @@ def test_sim_bringup_steers_to_the_goal_records_every_topic_and_replays_to_same_
     The first jump starts from the model's rest state (hanging straight, joints at zero), so
     ``simulate_jump`` of the first recorded pulse is its independent expectation. It is checked
     against the analysis of the bag, which is a complete record (the recorder is reliable); the
-    live mocap node takes its inputs best effort (qos.LIVE), so on a loaded machine it can lose
-    frames, and it flags such a jump (gap_frames, valid): a CI run's live first jump had 50
-    frames missing around the apex and a rise 5 mm low. Only an unflagged live jump is held to
-    the model and to the bag. Bounds, from the physics and the sampling (not from this run):
+    live mocap node takes its inputs best effort (qos.MEASUREMENT), so on a loaded machine it
+    can lose frames, and it flags such a jump (gap_frames, valid): a CI run's live first jump
+    had 50 frames missing around the apex and a rise 5 mm low. Only an unflagged live jump is
+    held to the model and to the bag. Bounds, from the physics and the sampling (not from this
+    run):
 
     - start: the pulse's first 1 kHz tick is the COMPRESSING stamp; the onset is the last
       telemetry sample before the torque step, so it lies in [stamp - 5 ms, stamp] (200 Hz).

@@ -1,8 +1,9 @@
 """``driver_node``: the Teensy backend, a drop-in replacement for the sim node (docs/contract.md).
 
 Serial I/O runs in :class:`~trident_driver.transport.SerialTransport`'s reader thread, which
-also accounts every packet in the session and publishes each TELEMETRY frame at once (the 1 kHz
-hot path, no executor hop). Everything else (ACK/NACK, pulse events, logs, link changes, port
+also accounts every packet in the session and publishes the TELEMETRY frames of each read
+(the 1 kHz hot path, no executor hop), after the batch and with ``_lock`` and the GIL released
+(the package README, Threads). Everything else (ACK/NACK, pulse events, logs, link changes, port
 events) is handed to the executor through a guard condition; the pulse queue, services and
 timers live on the executor thread. ``_lock`` guards the session between the two threads.
 """
