@@ -30,7 +30,7 @@ def executor_spinner(executor: object) -> SpinUntil:
         end = time.monotonic() + timeout
         while not done() and (left := end - time.monotonic()) > 0.0:
             executor.spin_once(timeout_sec=min(left, 0.05))
-        return done()
+        return bool(done())
     return spin_until
 
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 import math
-import time
 
 from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import Point, PoseStamped
@@ -33,7 +32,7 @@ from std_srvs.srv import SetBool
 
 from trident_common import names
 from trident_common_ros import qos
-from trident_common_ros.services import call_idempotent
+from trident_common_ros.services import call_idempotent, executor_spinner
 from trident_gait.regimes import Regime
 from trident_msgs.action import Steer
 from trident_msgs.msg import Obstacle
@@ -64,6 +63,7 @@ class TridentCommander:
         self.node = Node(node_name, namespace=namespace, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self._spin_until = executor_spinner(self.executor)
         self._steer = ActionClient(self.node, Steer, names.STEER)
         self._set_gait = self.node.create_client(SetGait, names.SET_GAIT)
         self._enable = self.node.create_client(SetBool, names.ENABLE)
@@ -80,10 +80,7 @@ class TridentCommander:
 
     def spin_until(self, done: Callable[[], bool], timeout: float) -> bool:
         """Spin the commander's node until ``done()`` or ``timeout`` seconds; return ``done()``."""
-        end = time.monotonic() + timeout
-        while not done() and time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=min(0.05, max(end - time.monotonic(), 0.0)))
-        return bool(done())
+        return self._spin_until(done, timeout)
 
     def _call(self, client: object, request: object, timeout: float, what: str,
               idempotent: bool = False) -> object:
