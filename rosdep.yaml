@@ -34,7 +34,7 @@ python3-pytransform3d-pip:
   ubuntu:
     pip:
       packages: [pytransform3d]
-python3-pyarrow-pip:
+python3-cobs:
   ubuntu:
-    pip:
-      packages: [pyarrow]
+    apt:
+      packages: [python3-cobs]

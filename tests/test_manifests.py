@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ast
 import pathlib
+import re
 import sys
 import xml.etree.ElementTree as ET
 
@@ -30,6 +31,7 @@ ROSDEP_KEY = {
     'yaml': 'python3-yaml',
     'matplotlib': 'python3-matplotlib',
     'serial': 'python3-serial',
+    'cobs': 'python3-cobs',
     'psutil': 'python3-psutil',
     'pytest': 'python3-pytest',
     'hypothesis': 'python3-hypothesis',
@@ -160,6 +162,13 @@ def test_pip_only_keys_are_defined_in_the_repository_rosdep_yaml():
         assert rules[key]['ubuntu']['pip']['packages'], key
     for key in PYTEST_PLUGINS:
         assert key in rules, f'{key}: define it in rosdep.yaml'
+
+
+def test_rosdep_yaml_defines_each_key_once():
+    # YAML loaders keep the last of two equal keys without a word; rosdep would too.
+    keys = re.findall(r'^([^\s#][^:]*):', (ROOT / 'rosdep.yaml').read_text(), re.MULTILINE)
+    repeated = sorted({k for k in keys if keys.count(k) > 1})
+    assert not repeated, f'rosdep.yaml defines {repeated} more than once'
 
 
 def test_the_checker_catches_an_undeclared_import(tmp_path, monkeypatch):

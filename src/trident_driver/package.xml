@@ -19,6 +19,7 @@
   <depend>rcl_interfaces</depend>
   <depend>lifecycle_msgs</depend>
   <exec_depend>python3-serial</exec_depend>
+  <exec_depend>python3-cobs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <test_depend>python3-hypothesis</test_depend>
   <depend>trident_common_ros</depend>

@@ -65,8 +65,13 @@ def test_cobs_round_trips_and_never_emits_zero(data):
 
 
 def test_cobs_rejects_block_running_past_the_end():
-    with pytest.raises(CobsError, match='needs 4 bytes'):
+    with pytest.raises(CobsError, match='invalid COBS frame of 3 bytes: not enough input'):
         cobs_decode(b'\x05\x11\x22')
+
+
+def test_cobs_rejects_a_zero_byte_inside_a_frame():
+    with pytest.raises(CobsError, match='invalid COBS frame of 4 bytes: zero byte'):
+        cobs_decode(b'\x02\x11\x00\x01')
 
 
 def test_cobs_rejects_empty_frame():

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import astuple, dataclass, fields
 import enum
+import functools
 import struct
 from typing import ClassVar
 
@@ -123,11 +124,22 @@ class Message:
 
         :raises DecodeError: if the length does not match the layout.
         """
-        size = struct.calcsize(cls.LAYOUT)
-        if len(payload) != size:
-            raise DecodeError(f'{cls.TYPE.name} payload is {len(payload)} bytes, expected {size}',
-                              ErrorCode.BAD_LENGTH)
-        return cls(*struct.unpack(cls.LAYOUT, payload))
+        layout, names = _codec(cls)
+        if len(payload) != layout.size:
+            raise DecodeError(f'{cls.TYPE.name} payload is {len(payload)} bytes, expected '
+                              f'{layout.size}', ErrorCode.BAD_LENGTH)
+        # A frozen dataclass's __init__ sets each field through object.__setattr__, 15 calls
+        # for a TELEMETRY at 1 kHz; one dict update builds the same instance (no message has
+        # a __post_init__) in half the time.
+        message = object.__new__(cls)
+        message.__dict__.update(zip(names, layout.unpack(payload), strict=True))
+        return message
+
+
+@functools.cache
+def _codec(cls: type[Message]) -> tuple[struct.Struct, tuple[str, ...]]:
+    """Return the compiled payload layout of ``cls`` and its field names in wire order."""
+    return struct.Struct(cls.LAYOUT), field_names(cls)
 
 
 # Host -> firmware

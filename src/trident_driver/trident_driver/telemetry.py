@@ -1,17 +1,19 @@
 """TELEMETRY -> SI joint and motor sample (pure; the node copies it into messages)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
 import math
+from typing import NamedTuple
 
 from trident_driver.messages import StatusFlag, Telemetry
 
 _ENABLED, _ESTOP = int(StatusFlag.ENABLED), int(StatusFlag.ESTOP)
 
 
-@dataclass(frozen=True)
-class JointSample:
-    """One telemetry sample in SI units; index 0 = joint1, 1 = joint2."""
+class JointSample(NamedTuple):
+    """One telemetry sample in SI units; index 0 = joint1, 1 = joint2.
+
+    A named tuple: one is built per frame at 1 kHz, in a third of a frozen dataclass's time.
+    """
 
     position: tuple[float, float]  # [rad], relative joint angles gamma
     velocity: tuple[float, float]  # [rad/s]
