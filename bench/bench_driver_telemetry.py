@@ -20,7 +20,7 @@ the latency from just *before* the write (an upper bound, which charges a write 
 midway). CLOCK_MONOTONIC is shared by all processes. CPU is the reader process's user+system
 time over the window. Targets (issue 15): 0 lost frames, p99 < 5 ms, driver CPU < 25 % of a core.
 
-    python bench/bench_driver_telemetry.py [--seconds 60] [--rate 1000]
+    python bench/bench_driver_telemetry.py [--seconds 60] [--rate 1000] [--read-interval 0]
 """
 from __future__ import annotations
 
@@ -406,7 +406,7 @@ def run_floor(sub: Subscriber, rate: float, seconds: float) -> dict[str, float]:
 
 
 def run_driver(sub: Subscriber, tmp: str, rate: float, seconds: float,
-               priority: int = 0) -> dict[str, float]:
+               priority: int = 0, read_interval: float | None = None) -> dict[str, float]:
     """Measure driver_node + the DDS subscriber."""
     sub.reset()
     link = os.path.join(tmp, 'teensy')
@@ -416,6 +416,8 @@ def run_driver(sub: Subscriber, tmp: str, rate: float, seconds: float,
     driver = subprocess.Popen([sys.executable, str(exe), '--ros-args', '-p', f'port:={link}',
                                '-p', f'telemetry_rate:={rate}', '-p',
                                f'reader_priority:={priority}', '-p', 'link_timeout:=2.0',
+                               *([] if read_interval is None
+                                 else ['-p', f'read_interval:={read_interval!r}']),
                                '--log-level', 'warn'],
                               start_new_session=True)
     if priority > 0:  # the subscriber (this thread) gets the same real-time class
@@ -519,13 +521,18 @@ def main() -> int:
     parser.add_argument('--subscriber', choices=('events', 'single'), default='events',
                         help='executor of the measuring subscriber (rclpy EventsExecutor or '
                         'SingleThreadedExecutor)')
+    parser.add_argument('--read-interval', type=float, default=None,
+                        help="the driver's read_interval [s] (default: its default; 0 reads "
+                        'each frame as it arrives)')
     args = parser.parse_args()
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randrange(101, 200)))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     short = min(args.baseline_seconds, args.seconds)
+    interval = ('default' if args.read_interval is None
+                else f'{args.read_interval * 1e3:g} ms')
     print(f'telemetry {args.rate:.0f} Hz; window {args.seconds:.0f} s (baseline and publish '
-          f'floor {short:.0f} s); subscriber on the {args.subscriber} executor; load average '
-          f'{os.getloadavg()[0]:.2f} at the start')
+          f'floor {short:.0f} s); subscriber on the {args.subscriber} executor; driver '
+          f'read_interval {interval}; load average {os.getloadavg()[0]:.2f} at the start')
     import rclpy
 
     from trident_driver.messages import Version
@@ -538,7 +545,8 @@ def main() -> int:
         try:
             sub = Subscriber(scale, args.subscriber == 'events')
             floor = run_floor(sub, args.rate, short)
-            drv = run_driver(sub, tmp, args.rate, args.seconds, args.reader_priority)
+            drv = run_driver(sub, tmp, args.rate, args.seconds, args.reader_priority,
+                             args.read_interval)
             sub.node.destroy_node()
         finally:
             rclpy.try_shutdown()

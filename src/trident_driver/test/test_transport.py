@@ -204,3 +204,27 @@ def test_a_raising_packet_handler_is_reported_and_the_reader_goes_on(tmp_path):
     finally:
         transport.stop()
         pty.close()
+
+
+def test_reads_are_read_interval_apart_and_every_frame_arrives_in_order(tmp_path):
+    pty = Pty(str(tmp_path / 'teensy'))
+    reads: list[tuple[float, list[Packet]]] = []
+    transport = SerialTransport(pty.link, lambda: None, read_interval=0.02,
+                                on_packets=lambda packets, now: reads.append((now, packets)))
+    transport.start()
+    try:
+        wait_event(transport, PortEventKind.OPENED)
+        sent = [Packet(0x80, seq, bytes([seq])) for seq in range(50)]
+        for packet in sent:  # a 500 Hz stream: about ten frames per read
+            os.write(pty.master, encode_frame(packet))
+            time.sleep(0.002)
+        deadline = time.monotonic() + 5.0
+        while sum(len(p) for _, p in reads) < len(sent) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert [p for _, batch in reads for p in batch] == sent
+        gaps = [b - a for (a, _), (b, _) in zip(reads, reads[1:], strict=False)]
+        assert min(gaps) >= 0.02, gaps  # the pause comes before the read: never sooner
+        assert len(reads) < len(sent) / 2  # batched (a starved reader only batches more)
+    finally:
+        transport.stop()
+        pty.close()

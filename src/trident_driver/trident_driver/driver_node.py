@@ -81,6 +81,11 @@ COMMAND_ATTEMPTS = 3  # ENABLE / DISABLE are idempotent: resent when the ACK is 
 NO_ACK = 'no acknowledgement'
 INACTIVE = 'driver not active (lifecycle): activate it first'
 MAX_TELEMETRY_RATE = 1000.0  # [Hz], docs/contract.md#backend-topics
+# [s] between two reads of the port. At 1 kHz two frames per read instead of one: the reader's
+# fixed cost per wake-up (select, read, the batch's lock and heartbeat check, each with a cold
+# cache) is about a quarter of the driver's CPU. A frame waits 1 ms on average, 2 ms at most;
+# its stamp is the firmware's sample time either way (bench/bench_driver_telemetry.py).
+READ_INTERVAL = 0.002
 
 
 def _descriptor(text: str, lo: float | None = None, hi: float | None = None,
@@ -120,8 +125,9 @@ class DriverNode(LifecycleNode):
         super().__init__('driver_node', **kwargs)
         self._declare_parameters()
         p = self.get_parameters(['port', 'baudrate', 'link_timeout', 'heartbeat_period',
-                                 'torque_constant', 'reader_priority'])
-        self._port, baudrate, link_timeout, heartbeat, self._k_t, priority = (x.value for x in p)
+                                 'torque_constant', 'reader_priority', 'read_interval'])
+        (self._port, baudrate, link_timeout, heartbeat, self._k_t, priority,
+         self._read_interval) = (x.value for x in p)
         self._session = HostSession(link_timeout=link_timeout, heartbeat_period=heartbeat)
         self._lock = threading.Lock()
         # reader thread -> executor
@@ -176,7 +182,8 @@ class DriverNode(LifecycleNode):
 
     def _new_transport(self) -> SerialTransport:
         return SerialTransport(self._port, self._guard.trigger, baudrate=self._baudrate,
-                               on_packets=self._on_packets, priority=self._priority)
+                               on_packets=self._on_packets, priority=self._priority,
+                               read_interval=self._read_interval)
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Open the port: start the reader thread (it reopens with backoff)."""
@@ -254,6 +261,10 @@ class DriverNode(LifecycleNode):
                 'SCHED_FIFO priority of the serial reader thread, 0 = normal scheduling '
                 '(needs CAP_SYS_NICE or an rtprio limit; refused -> normal, see diagnostics)',
                 0, 99, integer=True, read_only=True)),
+            ('read_interval', READ_INTERVAL, _descriptor(
+                'shortest time between two reads of the port [s]: frames arriving sooner wait '
+                'for the next read, up to this long (fewer wake-ups, less CPU at 1 kHz); 0 = '
+                'read each frame as it arrives', 0.0, 0.01, read_only=True)),
             ('autostart', True, _descriptor(
                 'configure and activate at start (false: wait for lifecycle transitions, as '
                 'bringup drives them)', read_only=True)),

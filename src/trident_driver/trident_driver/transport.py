@@ -10,6 +10,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 import enum
 import glob
+import math
 import os
 import queue
 import select
@@ -70,7 +71,7 @@ class SerialTransport:
                  backoff_min: float = 0.05, backoff_max: float = 0.5,
                  read_timeout: float = 0.05, write_timeout: float = 0.05,
                  on_packets: Callable[[list[Packet], float], None] | None = None,
-                 priority: int = 0) -> None:
+                 priority: int = 0, read_interval: float = 0.0) -> None:
         self.spec = spec
         self.baudrate = baudrate
         self.backoff_min = backoff_min  # [s]
@@ -87,6 +88,9 @@ class SerialTransport:
         # Called in the reader thread instead of posting PACKETS events (the node's fast path).
         self._on_packets = on_packets
         self.priority = priority  # SCHED_FIFO priority of the reader thread, 0 = normal
+        # [s] shortest time between two reads: frames arriving sooner wait and come in one
+        # read, so a 1 kHz stream wakes the thread half as often (0: read each at once)
+        self.read_interval = read_interval
         self.priority_status = 'normal'
         self._serial: serial.Serial | None = None
         self._lock = threading.Lock()
@@ -200,9 +204,13 @@ class SerialTransport:
                                  reason=reason))
 
     def _read_loop(self, port: serial.Serial) -> str:
+        read_at = -math.inf
         while not self._stop.is_set():
             if self._broken:
                 return self._broken
+            pause = read_at + self.read_interval - time.monotonic()
+            if pause > 0.0:
+                time.sleep(pause)
             # select + os.read on the descriptor: one wake-up and two syscalls per burst,
             # cheaper than Serial.read at 1 kHz (pyserial still opens and configures the port).
             try:
