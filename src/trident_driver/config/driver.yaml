@@ -8,5 +8,5 @@ driver_node:
     link_timeout: 0.5                  # [s] without a valid frame -> link lost
     heartbeat_period: 0.05             # [s]; a loaded host may stall 200 ms before the 250 ms firmware watchdog trips
     reader_priority: 0                 # SCHED_FIFO priority of the reader thread, 0 = normal
-    read_interval: 0.002               # [s] between two reads; a frame waits at most this long (0 = none)
+    read_interval: 0.0                 # [s] between two reads; 0.002 on a loaded laptop: 1/5 less CPU, +1 ms latency
     backend_token: ''                  # claim token (bringup sets its own; '' = make one up)

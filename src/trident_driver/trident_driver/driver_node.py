@@ -81,11 +81,14 @@ COMMAND_ATTEMPTS = 3  # ENABLE / DISABLE are idempotent: resent when the ACK is 
 NO_ACK = 'no acknowledgement'
 INACTIVE = 'driver not active (lifecycle): activate it first'
 MAX_TELEMETRY_RATE = 1000.0  # [Hz], docs/contract.md#backend-topics
-# [s] between two reads of the port. At 1 kHz two frames per read instead of one: the reader's
-# fixed cost per wake-up (select, read, the batch's lock and heartbeat check, each with a cold
-# cache) is about a quarter of the driver's CPU. A frame waits 1 ms on average, 2 ms at most;
-# its stamp is the firmware's sample time either way (bench/bench_driver_telemetry.py).
-READ_INTERVAL = 0.002
+# [s] between two reads of the port; 0 reads each frame as it arrives. 2 ms takes two frames
+# per read at 1 kHz: the reader's fixed cost per wake-up (select, read, the batch's lock and
+# heartbeat check, each with a cold cache) falls by half, the driver's CPU by about a fifth, and
+# a frame waits 1 ms more on average. On a quiet machine that extra millisecond put the p99
+# latency over the 5 ms target in 3 of 6 runs, against 1 of 6 reading each frame; with a CPU
+# hog beside it 2 ms was the better of the two (bench/bench_driver_telemetry.py, the package
+# README). The default keeps the latency; a loaded laptop may trade it for CPU.
+READ_INTERVAL = 0.0
 
 
 def _descriptor(text: str, lo: float | None = None, hi: float | None = None,
