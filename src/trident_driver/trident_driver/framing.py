@@ -24,6 +24,7 @@ MAX_FRAME = MAX_ENCODED + 1  # with the 0x00 delimiter
 SEQ_MODULO = 1 << 16
 
 _HEADER = struct.Struct('<BH')
+_OVERLONG = f'frame longer than {MAX_ENCODED} bytes without a delimiter'
 _CRC = struct.Struct('<H')
 
 
@@ -203,7 +204,7 @@ class Deframer:
         """Return the buffered frame that a delimiter just ended (b'' after an overflow)."""
         if self._overflowed:
             self._overflowed = False
-            self._length_error(f'frame longer than {MAX_ENCODED} bytes without a delimiter')
+            self._length_error(_OVERLONG)
             return b''
         raw = bytes(self._buf)
         self._buf.clear()
@@ -216,7 +217,7 @@ class Deframer:
     def _decode(self, raw: bytes) -> Packet | None:
         """Return the packet of one complete frame, or None (counted) if it is bad."""
         if len(raw) > MAX_ENCODED:
-            self._length_error(f'frame longer than {MAX_ENCODED} bytes without a delimiter')
+            self._length_error(_OVERLONG)
             return None
         try:
             packet = decode_packet(cobs_decode(raw))

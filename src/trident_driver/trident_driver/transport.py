@@ -89,7 +89,7 @@ class SerialTransport:
         self._on_packets = on_packets
         self.priority = priority  # SCHED_FIFO priority of the reader thread, 0 = normal
         # [s] shortest time between two reads: frames arriving sooner wait and come in one
-        # read, so a 1 kHz stream wakes the thread half as often (0: read each at once)
+        # read (2 ms: a 1 kHz stream wakes the thread half as often; 0: each read at once)
         self.read_interval = read_interval
         self.priority_status = 'normal'
         self._serial: serial.Serial | None = None
@@ -208,9 +208,10 @@ class SerialTransport:
         while not self._stop.is_set():
             if self._broken:
                 return self._broken
-            pause = read_at + self.read_interval - time.monotonic()
-            if pause > 0.0:
-                time.sleep(pause)
+            if self.read_interval > 0.0:
+                pause = read_at + self.read_interval - time.monotonic()
+                if pause > 0.0:
+                    time.sleep(pause)
             # select + os.read on the descriptor: one wake-up and two syscalls per burst,
             # cheaper than Serial.read at 1 kHz (pyserial still opens and configures the port).
             try:
