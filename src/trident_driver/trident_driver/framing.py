@@ -12,7 +12,6 @@ from typing import NamedTuple
 
 from cobs import cobs as _cobs
 
-DELIMITER = 0x00
 HEADER_SIZE = 3  # msg_type u8 + seq u16
 CRC_SIZE = 2
 MAX_PAYLOAD = 240  # [bytes], bounds the LOG text and every buffer on the Teensy
