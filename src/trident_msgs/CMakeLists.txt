@@ -3,6 +3,7 @@ project(trident_msgs)
 
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 
@@ -15,9 +16,11 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Obstacle.msg"
   "msg/GaitState.msg"
   "msg/SteerPlan.msg"
+  "msg/BackendState.msg"
+  "msg/TelemetryBatch.msg"
   "srv/SetGait.srv"
   "action/Steer.action"
-  DEPENDENCIES std_msgs geometry_msgs
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -33,6 +33,9 @@ from trident_bringup.readiness import wait_for_subscriber
 from trident_common.claim import Action
 
 RECORDER_WAIT = 30.0  # [s] for the recorder to subscribe to every bringup topic
+# [s] between two looks at the namespace and the processes once running (and the longest a
+# Ctrl-C waits to be seen): each look costs a graph query and an executor wake-up
+WATCH_PERIOD = 0.5
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -181,7 +184,7 @@ def _run(bringup: Bringup, peers: PeerCheck, lifecycle_nodes: list[str],
     print('bringup: running; Ctrl-C to stop', flush=True)
     reported: set[int] = set()
     while not stop:
-        peers.wait(0.2)  # returns early on a claim
+        peers.wait(WATCH_PERIOD)  # returns early on a claim
         try:
             watch_peers(peers, bringup, lambda text: print(f'bringup: {text}', file=sys.stderr,
                                                            flush=True))

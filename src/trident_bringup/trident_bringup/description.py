@@ -243,10 +243,12 @@ def describe(options: BringupOptions) -> list[NodeSpec]:
                                   'telemetry_rate': options.telemetry_rate}))
     # robot_description and the chain's TF (the launch-only view uses robot_state_publisher
     # where installed; the bringup runs the same executables everywhere), and the markers
-    for exe in ('state_publisher', 'visualizer'):
+    # (state_publisher takes the backend's 20 Hz telemetry batches, not 200-1000 Hz joint states)
+    for exe, extra in (('state_publisher', {'joint_input': 'telemetry_batch'}),
+                       ('visualizer', {})):
         specs.append(NodeSpec('trident_description', exe, exe,
                               (share_file('trident_description', 'config', f'{exe}.yaml'),
-                               config), {**common, **framed}))
+                               config), {**common, **framed, **extra}))
     specs.append(NodeSpec('trident_mocap', 'mocap_node', 'mocap_node',
                           (share_file('trident_mocap', 'config', 'mocap.yaml'), config),
                           {**common, **framed}))

@@ -39,6 +39,8 @@ class TopicFilter:
             return any(fnmatch.fnmatchcase(topic, names.absolute(p, self.namespace))
                        for p in self.patterns)
         ns = self.namespace
+        if topic in {names.absolute(t, ns) for t in names.RECORD_EXCLUDED}:
+            return False
         return (topic in {names.absolute(t, ns) for t in names.RECORD_TOPICS}
                 or topic.startswith(tuple(names.absolute(p, ns) for p in names.RECORD_PREFIXES)))
 

@@ -16,12 +16,18 @@ JOINT_STATES = 'joint_states'
 GAIT_PULSE = 'trident/gait_pulse'
 PULSE_STATUS = 'trident/pulse_status'
 MOTOR_STATE = 'trident/motor_state'
+# The backend's enabled / estop / ready state, latched, on change and as a heartbeat
+BACKEND_STATE = 'trident/backend_state'
+# Batches of the same samples for consumers that need each one but not a wake-up per sample
+# (docs/contract.md#batches): telemetry from the backends, head poses from mocap_node.
+TELEMETRY_BATCH = 'trident/telemetry_batch'
 MOCAP_MARKERS = 'trident/mocap/markers'
 # Default rigid-body inputs of trident_mocap: vrpn_mocap (PoseStamped) and vicon_bridge
 # (TransformStamped, /vicon/<subject>/<segment>) for a tracker or subject named 'trident'.
 MOCAP_POSE = '/vrpn_mocap/trident/pose'
 MOCAP_TRANSFORM = '/vicon/trident/trident'
 HEAD_POSE = 'trident/head_pose'
+HEAD_POSE_BATCH = 'trident/head_pose_batch'
 JUMP_METRICS = 'trident/jump_metrics'
 GAIT_STATE = 'trident/gait_state'
 DIAGNOSTICS = 'diagnostics'
@@ -56,6 +62,8 @@ HEAD_MARKERS = ('head1', 'head2', 'head3', 'head4')
 # What the recorder takes by default
 RECORD_PREFIXES = ('trident/',)
 RECORD_TOPICS = (JOINT_STATES, DIAGNOSTICS, TF, TF_STATIC, ROBOT_DESCRIPTION)
+# ... but not the batches: their samples are in the bag already, one message each
+RECORD_EXCLUDED = (TELEMETRY_BATCH, HEAD_POSE_BATCH)
 
 
 # ROS 2 name rules (design article "Topic and Service name mapping"), for a namespace

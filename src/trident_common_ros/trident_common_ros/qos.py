@@ -31,6 +31,17 @@ MEASUREMENT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                          reliability=ReliabilityPolicy.BEST_EFFORT,
                          durability=DurabilityPolicy.VOLATILE)
 
+# Batches (trident/telemetry_batch, trident/head_pose_batch): the writers keep 5 s of 20 Hz
+# batches for a reliable reader; readers take them best effort as LIVE (a newer batch beats a
+# repaired gap) and as deep, so a reader stalled for 5 s still gets every sample of the stall.
+# A batch carries what 10-50 single messages did: the reader wakes once, not once a sample.
+BATCH = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                   reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.VOLATILE)
+BATCH_LISTENER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                            reliability=ReliabilityPolicy.BEST_EFFORT,
+                            durability=DurabilityPolicy.VOLATILE)
+
 # Commands and their status: reliable, every message matters.
 COMMAND = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                      reliability=ReliabilityPolicy.RELIABLE,

@@ -10,6 +10,7 @@ from tf2_msgs.msg import TFMessage
 import yaml
 
 from trident_common_ros import qos
+from trident_msgs.msg import TelemetryBatch
 
 JOINTS = [(0.4, -0.7), (-1.2, 0.3), (0.0, 1.5)]
 
@@ -72,6 +73,43 @@ def test_description_and_tf_agree_with_an_independent_parser(processes, make_nod
     bad = JointState(name=['joint1', 'joint2'], position=[0.1])
     pub.publish(bad)
     assert spin(executor, lambda: 'message ignored' in processes.output(proc), 10.0)
+    assert proc.poll() is None
+    assert processes.stop(proc) == 0
+
+
+def test_telemetry_batches_give_the_tf_of_their_samples_at_the_publish_frequency(
+        processes, make_node, executor, spin):
+    from builtin_interfaces.msg import Time
+
+    proc = processes.start('trident_description', 'state_publisher', '--ros-args', '-p',
+                           'joint_input:=telemetry_batch')
+    node = make_node('tf_batch_probe')
+    executor.add_node(node)
+    moving: list = []
+    tf_sub = node.create_subscription(TFMessage, '/tf', moving.append, qos.TF)
+    pub = node.create_publisher(TelemetryBatch, '/trident/telemetry_batch', qos.BATCH)
+    assert spin(executor, lambda: pub.get_subscription_count() > 0
+                and tf_sub.get_publisher_count() > 0, 20.0), processes.output(proc)
+    # Until one batch has come through both ways matched, a best-effort reader may drop it.
+    def warm() -> bool:
+        pub.publish(TelemetryBatch(stamps=[Time(sec=100)], position=[0.0, 0.0]))
+        return spin(executor, lambda: moving, 0.2)
+    assert spin(executor, warm, 20.0), processes.output(proc)
+    moving.clear()
+    # 20 samples 5 ms apart in two batches (as sim_node sends them), then one a second later
+    stamps = [Time(sec=200, nanosec=5_000_000 * k) for k in range(20)] + [Time(sec=201)]
+    for chunk in (stamps[:10], stamps[10:20], stamps[20:]):
+        n = len(chunk)
+        pub.publish(TelemetryBatch(stamps=chunk, position=[0.4, -0.7] * n))
+    assert spin(executor, lambda: len(moving) >= 3, 10.0), processes.output(proc)
+    kept = sorted({(t.header.stamp.sec, t.header.stamp.nanosec)
+                   for m in moving for t in m.transforms})
+    assert kept == [(200, 0), (200, 20_000_000), (200, 40_000_000), (200, 60_000_000),
+                    (200, 80_000_000), (201, 0)]  # publish_frequency 50 Hz of stamps
+    assert all(len(m.transforms) % 2 == 0 for m in moving)  # link2 and link3 each sample
+    bad = TelemetryBatch(stamps=[Time(sec=202)], position=[0.1])
+    pub.publish(bad)
+    assert spin(executor, lambda: 'batch ignored' in processes.output(proc), 10.0)
     assert proc.poll() is None
     assert processes.stop(proc) == 0
 

@@ -1,7 +1,8 @@
-"""visualizer over DDS: trail from head poses, goal, obstacles and plan from the steer plan."""
+"""visualizer over DDS: trail from head-pose batches, goal, obstacles and plan from SteerPlan."""
 from __future__ import annotations
 
 from geometry_msgs.msg import Point, PoseStamped
+from nav_msgs.msg import Path
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -17,14 +18,18 @@ def test_markers_follow_the_head_and_the_steer_plan(processes, make_node, execut
     arrays: list[MarkerArray] = []
     node.create_subscription(MarkerArray, '/trident/visualization', arrays.append,
                              QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-    poses = node.create_publisher(PoseStamped, '/trident/head_pose', qos.TELEMETRY)
+    poses = node.create_publisher(Path, '/trident/head_pose_batch', qos.BATCH)
     plans = node.create_publisher(SteerPlan, '/trident/steer_plan', qos.EVENTS)
     assert spin(executor, lambda: poses.get_subscription_count() > 0
                 and plans.get_subscription_count() > 0, 20.0), processes.output(proc)
-    for i in range(5):
+    batch = []
+    for i in range(5):  # in two batches, as mocap_node sends them
         msg = PoseStamped()
         msg.pose.position.y = 0.02 * i
-        poses.publish(msg)
+        batch.append(msg)
+        if i in (2, 4):
+            poses.publish(Path(poses=batch))
+            batch = []
     plan = SteerPlan(active=True, target=Point(x=0.3, y=0.5), tolerance=0.02,
                      obstacles=[Obstacle(x_min=0.1, y_min=0.2, x_max=0.2, y_max=0.3)],
                      waypoints=[Point(x=0.0, y=0.2), Point(x=0.3, y=0.5)])

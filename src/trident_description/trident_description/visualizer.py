@@ -1,6 +1,7 @@
 """``visualizer``: wall, head trail, steer goal, obstacles and plan as a MarkerArray.
 
-Subscribes to ``/trident/head_pose`` (trail), ``/trident/gait_state`` (label) and
+Subscribes to ``/trident/head_pose_batch`` (trail: the head poses in 20 Hz batches, so the node
+wakes 20 times a second, not 100; docs/contract.md#batches), ``/trident/gait_state`` (label) and
 ``/trident/steer_plan`` (goal, obstacles, planned waypoints); a 5 Hz timer publishes
 ``/trident/visualization`` (visualization_msgs/MarkerArray, frame ``wall``), with a DELETE for
 each marker no longer drawn (a finished goal's); not DELETEALL, which would also wipe another
@@ -8,7 +9,8 @@ robot's markers in the same display. The drawing: :func:`trident_description.sce
 """
 from __future__ import annotations
 
-from geometry_msgs.msg import Point, PoseStamped
+from geometry_msgs.msg import Point
+from nav_msgs.msg import Path
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -74,16 +76,18 @@ class Visualizer(Node):
         self.plan: Plan | None = None
         self.label = ''
         self._shown: set[tuple[str, int]] = set()
-        self.create_subscription(PoseStamped, names.HEAD_POSE, self._on_pose, qos.TELEMETRY)
+        self.create_subscription(Path, names.HEAD_POSE_BATCH, self._on_poses,
+                                 qos.BATCH_LISTENER)
         self.create_subscription(GaitState, names.GAIT_STATE, self._on_state, qos.EVENTS)
         self.create_subscription(SteerPlan, names.STEER_PLAN, self._on_plan, qos.EVENTS)
         self._pub = self.create_publisher(MarkerArray, names.VISUALIZATION, MARKERS_QOS)
         self.create_timer(1.0 / g('rate').value, self._publish)
 
-    def _on_pose(self, msg: PoseStamped) -> None:
-        x, y = msg.pose.position.x, msg.pose.position.y
-        self.trail.add(x, y)
-        self.head = (x, y)
+    def _on_poses(self, batch: Path) -> None:
+        for msg in batch.poses:
+            x, y = msg.pose.position.x, msg.pose.position.y
+            self.trail.add(x, y)
+            self.head = (x, y)
 
     def _on_state(self, msg: GaitState) -> None:
         self.label = msg.mode if msg.mode == 'idle' else f'{msg.mode}: {msg.segment}'

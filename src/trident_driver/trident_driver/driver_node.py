@@ -36,6 +36,7 @@ from trident_common import names
 from trident_common.pulse import DISABLED_REASON, ESTOP_REASON, StatusEvent
 from trident_common.robot import default_robot
 from trident_common_ros import qos
+from trident_common_ros.batches import BackendStatePublisher, BackendStatus, TelemetryBatcher
 from trident_common_ros.claim import TOKEN_PARAMETER, publish_claim
 from trident_common_ros.convert import pulse_from_msg
 from trident_common_ros.gil_free import GilFreePublisher, PublishError
@@ -68,7 +69,7 @@ from trident_driver.pulses import PulseQueue, to_command
 from trident_driver.session import HostSession, LinkState
 from trident_driver.telemetry import to_sample
 from trident_driver.transport import PortEvent, PortEventKind, SerialTransport, TransportError
-from trident_msgs.msg import GaitPulse, MotorState, PulseStatus
+from trident_msgs.msg import BackendState, GaitPulse, MotorState, PulseStatus, TelemetryBatch
 
 DEFAULT_PORT = '/dev/serial/by-id/*Teensy*'
 # [s] housekeeping: heartbeats, timeouts, pulse dispatch. Each executor wake rebuilds rclpy's
@@ -158,6 +159,13 @@ class DriverNode(LifecycleNode):
         self._motor_pub = self._publisher(MotorState, names.MOTOR_STATE, qos.TELEMETRY)
         self._status_pub = self._publisher(PulseStatus, names.PULSE_STATUS, qos.COMMAND)
         self._diag_pub = self._publisher(DiagnosticArray, names.DIAGNOSTICS, qos.DIAGNOSTICS)
+        # beside the 1 kHz samples: their 20 Hz batches and the latched on-change state
+        # (docs/contract.md#batches); the batcher is the reader thread's alone
+        self._batch_pub = self._publisher(TelemetryBatch, names.TELEMETRY_BATCH, qos.BATCH)
+        self._batcher = TelemetryBatcher()
+        self._last_stamp_ns = 0
+        self._state = BackendStatePublisher(self, self._publisher(
+            BackendState, names.BACKEND_STATE, qos.LATCHED))
         self.create_subscription(GaitPulse, names.GAIT_PULSE, self._on_pulse, qos.COMMAND)
         # The enable service awaits the firmware's ACK; in its own group it leaves the default
         # (mutually exclusive) group free, so the guard condition and timers keep running.
@@ -389,6 +397,9 @@ class DriverNode(LifecycleNode):
             self._joint_cdr.encode(sec, nanosec, s.position, s.velocity, s.effort),
             self._motor_cdr.encode(sec, nanosec, s.current, s.duty, s.effort, s.bus_voltage,
                                    s.enabled, s.estop or self._estop)))
+        self._batcher.add(stamp_ns, s.position, s.velocity, s.effort, s.current, s.duty,
+                          s.bus_voltage)
+        self._last_stamp_ns = stamp_ns
         self._fw_rx_errors = t.rx_errors
         key = (t.flags, t.pulse_id, t.phase)
         changed, self._last_key = key != self._last_key, key
@@ -400,6 +411,8 @@ class DriverNode(LifecycleNode):
             for joint, motor in outgoing:
                 self._joint_pub.publish_cdr(joint)
                 self._motor_pub.publish_cdr(motor)
+            if self._batcher.due(self._last_stamp_ns):
+                self._batch_pub.publish(self._batcher.take())
         except (PublishError, _rclpy.InvalidHandle):
             if self.context.ok():
                 raise
@@ -421,6 +434,21 @@ class DriverNode(LifecycleNode):
             else:
                 self._on_message(item)
         self._dispatch()
+        self._publish_state()
+
+    def _publish_state(self) -> None:
+        """Publish trident/backend_state on a change, else as the heartbeat (executor)."""
+        link = self._session.state
+        ready = self._active and link is LinkState.UP
+        if not self._active:
+            text = 'inactive (lifecycle): not accepting commands'
+        elif link is LinkState.UP:
+            text = 'ready'
+        else:
+            text = f'link {link.value}' + (f': {self._session.error}'
+                                                  if self._session.error else '')
+        self._state.update(BackendStatus(self._fw_enabled and ready, self._estop, ready, text),
+                           self.get_clock().now().to_msg())
 
     def _on_port_event(self, event: PortEvent) -> None:
         log = self.get_logger()
@@ -565,6 +593,7 @@ class DriverNode(LifecycleNode):
         if any(now > deadline for _, deadline in self._handshake_waiters):
             self._release_handshake_waiters()
         self._dispatch()
+        self._publish_state()
 
     def _release_handshake_waiters(self) -> None:
         waiters, self._handshake_waiters = self._handshake_waiters, []

@@ -18,7 +18,7 @@ gait_node:
     wall_y_max: 3.0
     mocap_timeout: 0.5           # [s], a head pose older than this (by its stamp) is stale
     mocap_grace: 5.0             # [s] of stale mocap before a steer goal is aborted
-    backend_timeout: 0.5         # [s] without a motor state: the backend is silent, pulses wait
+    backend_timeout: 1.5         # [s] without a backend state (2 Hz heartbeat): silent, pulses wait
     backend_grace: 5.0           # [s] of a silent backend before the job is aborted
     input_wait: 5.0              # [s], SetGait waits this long for a first motor state
     overshoot_sigmas: 2.0        # no pulse may rise past goal y + tolerance at this many sigma
@@ -27,5 +27,5 @@ gait_node:
     model_memory: 20             # [jumps], beyond this the mean turns exponential
     model_prior_sigma: 0.005     # [m], spread of one pulse where the table gives none
     model_source: head_pose      # head_pose (pose delta per pulse) or jump_metrics
-    control_rate: 200.0          # [Hz], pulse scheduling timer
+    control_rate: 5.0            # [Hz], housekeeping timer (timeouts); pulses go out on events
     state_rate: 2.0              # [Hz], gait_state rate between pulses

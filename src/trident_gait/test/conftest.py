@@ -30,11 +30,12 @@ class FakeBackend:
                  jump: Callable = weaker_robot, answer: bool = True,
                  mocap: bool = True) -> None:
         from geometry_msgs.msg import PoseStamped
+        from nav_msgs.msg import Path
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from std_srvs.srv import SetBool
 
-        from trident_msgs.msg import GaitPulse, MotorState, PulseStatus
+        from trident_msgs.msg import BackendState, GaitPulse, PulseStatus
 
         self.node = rclpy.create_node('fake_backend', context=context)
         self.speed_up, self.enabled, self.jump, self.answer = speed_up, enabled, jump, answer
@@ -45,15 +46,19 @@ class FakeBackend:
         self.current = None
         self.t0 = 0.0
         self.moved = False
-        self.PulseStatus, self.PoseStamped, self.MotorState = PulseStatus, PoseStamped, MotorState
+        self.PulseStatus, self.PoseStamped, self.Path = PulseStatus, PoseStamped, Path
+        self.BackendState = BackendState
         self.status_pub = self.node.create_publisher(PulseStatus, names.PULSE_STATUS, qos.COMMAND)
-        self.pose_pub = self.node.create_publisher(PoseStamped, names.HEAD_POSE, qos.TELEMETRY)
-        self.motor_pub = self.node.create_publisher(MotorState, names.MOTOR_STATE, qos.TELEMETRY)
+        # head poses in batches of two, as mocap_node sends them (docs/contract.md#batches)
+        self.pose_pub = self.node.create_publisher(Path, names.HEAD_POSE_BATCH, qos.BATCH)
+        self.poses: list = []
+        self.state_pub = self.node.create_publisher(BackendState, names.BACKEND_STATE,
+                                                    qos.LATCHED)
         self.node.create_subscription(GaitPulse, names.GAIT_PULSE, self.on_pulse, qos.COMMAND)
         self.node.create_service(SetBool, names.ENABLE, self.on_enable)
         self.node.create_timer(0.005, self.step)
         self.node.create_timer(0.01, self.publish_pose)
-        self.node.create_timer(0.05, self.publish_motor)
+        self.node.create_timer(BackendState.HEARTBEAT_PERIOD, self.publish_state)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
@@ -84,6 +89,7 @@ class FakeBackend:
 
     def on_enable(self, request, response):
         self.enabled = request.data
+        self.publish_state()
         response.success = True
         return response
 
@@ -111,11 +117,16 @@ class FakeBackend:
         msg.header.stamp = self.node.get_clock().now().to_msg()
         msg.pose.position.x, msg.pose.position.y = self.head
         msg.pose.orientation.w = 1.0
-        self.pose_pub.publish(msg)
+        self.poses.append(msg)
+        if len(self.poses) == 2:
+            self.pose_pub.publish(self.Path(poses=self.poses))
+            self.poses = []
 
-    def publish_motor(self) -> None:
-        msg = self.MotorState(enabled=self.enabled, estop=False, bus_voltage=11.0)
-        self.motor_pub.publish(msg)
+    def publish_state(self) -> None:
+        msg = self.BackendState(enabled=self.enabled, estop=False, ready=True,
+                                state='fake backend', bus_voltage=11.0)
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        self.state_pub.publish(msg)
 
     def close(self) -> None:
         self.executor.shutdown()

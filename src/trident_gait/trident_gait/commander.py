@@ -20,6 +20,7 @@ import math
 
 from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import Point, PoseStamped
+from nav_msgs.msg import Path
 import rclpy
 from rclpy.action import ActionClient
 from rclpy.action.client import ClientGoalHandle
@@ -68,15 +69,18 @@ class TridentCommander:
         self._set_gait = self.node.create_client(SetGait, names.SET_GAIT)
         self._enable = self.node.create_client(SetBool, names.ENABLE)
         self._pose: PoseStamped | None = None
-        self.node.create_subscription(PoseStamped, names.HEAD_POSE, self._on_pose, qos.LIVE)
+        # the 20 Hz batches, not the 100 Hz poses: a script's process wakes 20 times a second
+        self.node.create_subscription(Path, names.HEAD_POSE_BATCH, self._on_poses,
+                                      qos.BATCH_LISTENER)
         self._goal: ClientGoalHandle | None = None
         self._result: Future | None = None
         self._feedback: Steer.Feedback | None = None
         self._on_feedback: Callable[[Steer.Feedback], None] | None = None
 
     # ---- plumbing -----------------------------------------------------------------------------
-    def _on_pose(self, msg: PoseStamped) -> None:
-        self._pose = msg
+    def _on_poses(self, batch: Path) -> None:
+        if batch.poses:
+            self._pose = batch.poses[-1]
 
     def spin_until(self, done: Callable[[], bool], timeout: float) -> bool:
         """Spin the commander's node until ``done()`` or ``timeout`` seconds; return ``done()``."""

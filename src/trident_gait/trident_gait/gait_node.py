@@ -1,14 +1,18 @@
 """ROS 2 gait node: pulse trains, the SetGait service and the Steer action over any backend.
 
 Every callback returns at once: the subscriptions store what arrived (head poses go into a
-stamped history), a steady timer runs the pure-core ``Runner``, and the service and the action
-are coroutines that await futures the timer and the subscriptions complete. So any stock rclpy
-executor serves the node, and Ctrl-C or SIGTERM ends it within a tick.
+stamped history) and run the pure-core ``Runner`` on it, and the service and the action are
+coroutines that await futures the subscriptions complete. So any stock rclpy executor serves
+the node, and Ctrl-C or SIGTERM ends it within a tick.
+
+The node acts a few times a second, so it wakes on events, not on telemetry
+(docs/contract.md#batches): the backend's latched state (on change, 2 Hz heartbeat), the
+pulse statuses, head poses in batches (20 Hz, and only while a job runs: an idle node needs
+none), requests, and a 5 Hz steady housekeeping timer for timeouts and grace periods.
 """
 from __future__ import annotations
 
 from collections.abc import Sequence
-import copy
 import dataclasses
 import math
 import time
@@ -16,6 +20,7 @@ import time
 from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import Point as PointMsg
 from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -34,7 +39,7 @@ from rclpy.task import Future
 from trident_common import names
 from trident_common.pulse import JOINT_LIMIT, PulseError, PulseLimits
 from trident_common_ros import qos
-from trident_common_ros.convert import pulse_to_msg
+from trident_common_ros.convert import pulse_to_msg, stamp_from_seconds
 from trident_common_ros.shutdown import spin_node
 from trident_gait.displacement import (
     Displacement,
@@ -56,10 +61,10 @@ from trident_gait.runner import GaitJob, Outcome, PulseEnd, Runner, SteerJob, Ti
 from trident_gait.steering import STEER_REGIMES, Gaits, SteerSession
 from trident_msgs.action import Steer
 from trident_msgs.msg import (
+    BackendState,
     GaitPulse,
     GaitState,
     JumpMetrics,
-    MotorState,
     PulseStatus,
     SteerPlan,
 )
@@ -73,6 +78,9 @@ MODEL_SOURCES = ('head_pose', 'jump_metrics')
 RESEED = {'omega_e', 'rest_time', 'pulse_rate', 'custom_gamma_max', 'custom_omega_c',
           'displacement_table', 'model_prior_weight', 'model_memory', 'model_prior_sigma'}
 SHUTDOWN_WAIT = 0.5  # [s] for running goals to report their end before the node goes
+# [s] steady: the head poses are dropped this long after the last job ended and its last pulse
+# was measured (an idle node needs none, and each batch costs a wake-up)
+POSE_LINGER = 2.0
 RESULT_LINGER = 0.1  # [s]
 
 
@@ -112,10 +120,12 @@ PARAMETERS: dict[str, tuple[object, ParameterDescriptor]] = {
                                               'backend clock) is stale: steering waits [s]')),
     'mocap_grace': (5.0, _float(0.0, 600.0, 'no new head pose for this long, in the backend '
                                             'clock and in real time, aborts a steer goal [s]')),
-    'backend_timeout': (0.5, _float(0.01, 60.0, 'no motor state for this long: the backend is '
-                                                'silent and pulses wait [s]')),
+    'backend_timeout': (1.5, _float(0.01, 60.0, 'no backend state for this long (it beats every '
+                                                '0.5 s): the backend is silent and pulses '
+                                                'wait [s]')),
     'backend_grace': (5.0, _float(0.0, 600.0, 'a silent backend this long aborts the job [s]')),
-    'input_wait': (5.0, _float(0.0, 60.0, 'SetGait waits this long for a first motor state [s]')),
+    'input_wait': (5.0, _float(0.0, 60.0, 'SetGait waits this long for a first backend state '
+                                          '[s]')),
     'overshoot_sigmas': (2.0, _float(0.0, 10.0, 'no pulse may rise past goal y + tolerance at '
                                                 'this many standard deviations')),
     'model_prior_sigma': (0.005, _float(0.0, 0.2, 'spread of one pulse [m] where the table '
@@ -126,7 +136,8 @@ PARAMETERS: dict[str, tuple[object, ParameterDescriptor]] = {
     'model_memory': (20, _int(1, 100000, 'jumps the online mean remembers')),
     'model_source': ('head_pose', ParameterDescriptor(
         description='model update from "head_pose" (pose delta per pulse) or "jump_metrics"')),
-    'control_rate': (200.0, _float(1.0, 1000.0, 'pulse scheduling timer rate [Hz]')),
+    'control_rate': (5.0, _float(1.0, 1000.0, 'housekeeping timer rate [Hz]: timeouts, grace '
+                                               'periods, cancels (pulses go out on events)')),
     'state_rate': (2.0, _float(0.1, 100.0, 'gait_state publication rate when idle [Hz]')),
 }
 
@@ -145,9 +156,10 @@ class GaitNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._pose: PoseStamped | None = None  # the newest-stamped head pose, for feedback
-        self._motor: MotorState | None = None
-        self._motor_received = -math.inf  # [s] steady time
-        self._motor_waiters: list[Future] = []
+        self._backend: BackendState | None = None
+        self._backend_received = -math.inf  # [s] steady time
+        self._backend_stamp = -math.inf  # [s] newest stamp of the backend's clock seen
+        self._backend_waiters: list[Future] = []
         self._goals: dict[SteerJob, ServerGoalHandle] = {}
         self._feedback_seen: dict[SteerJob, tuple[int, str]] = {}
         self._metrics: list[JumpMetrics] = []
@@ -159,26 +171,26 @@ class GaitNode(Node):
         self.state_pub = self.create_publisher(GaitState, names.GAIT_STATE, qos.EVENTS)
         self.plan_pub = self.create_publisher(SteerPlan, names.STEER_PLAN, qos.EVENTS)
         self.create_subscription(PulseStatus, names.PULSE_STATUS, self._on_status, qos.COMMAND)
-        # Every head pose is kept (by stamp), so a burst that arrives late still measures the
-        # pulse it belongs to.
-        self.create_subscription(PoseStamped, names.HEAD_POSE, self._on_pose, qos.LIVE)
-        # Only the newest motor state matters: depth 1, so a busy node skips a 200-1000 Hz
-        # backlog instead of acting on an old 'disabled'.
-        latest = copy.copy(qos.LIVE)
-        latest.depth = 1
-        self.create_subscription(MotorState, names.MOTOR_STATE, self._on_motor, latest)
+        # Every head pose is kept (by stamp), so a batch that arrives late still measures the
+        # pulse it belongs to; taken only while a job needs them (_follow_poses).
+        self._pose_sub = None
+        self._idle_since = -math.inf  # [s] steady
+        # Latched and on change: the newest state is all that matters.
+        self.create_subscription(BackendState, names.BACKEND_STATE, self._on_backend,
+                                 qos.LATCHED)
         self.create_subscription(JumpMetrics, names.JUMP_METRICS, self._on_metrics, qos.EVENTS)
         # The request coroutines await futures that the subscriptions complete: they must not
         # hold the default (mutually exclusive) group while they wait.
         requests = ReentrantCallbackGroup()
         self.create_service(SetGait, names.SET_GAIT, self._on_set_gait, callback_group=requests)
-        # A steady timer keeps ticking when /clock stops, so a silent backend is still noticed.
+        # A steady timer keeps ticking when /clock stops, so a silent backend is still noticed;
+        # everything else runs on the event that makes it due.
         self.timer = self.create_timer(1.0 / self._p('control_rate'), self._tick,
                                        clock=self._steady)
         self.steer_server = ActionServer(
             self, Steer, names.STEER, self._execute, callback_group=requests,
             goal_callback=lambda _goal: GoalResponse.ACCEPT,
-            cancel_callback=lambda _goal: CancelResponse.ACCEPT)
+            cancel_callback=self._on_cancel)
         table = self.model.table
         self.get_logger().info(
             f'gait node ready; displacement table: {table.meta.get("source", "?")}'
@@ -239,39 +251,64 @@ class GaitNode(Node):
 
     # ---- subscriptions: store only ------------------------------------------------------------
     def _on_status(self, msg: PulseStatus) -> None:
+        self._saw_backend_stamp(_seconds(msg.header.stamp))
         end = PULSE_ENDS.get(msg.state)
         if end is not None:
             self.runner.on_pulse_end(msg.id, end, msg.reason, _seconds(msg.header.stamp))
+            self._tick()  # the next pulse goes out now, not at the next housekeeping tick
 
-    def _on_pose(self, msg: PoseStamped) -> None:
-        if msg.header.frame_id != names.FRAME_WALL:
+    def _on_poses(self, batch: Path) -> None:
+        if batch.header.frame_id and batch.header.frame_id != names.FRAME_WALL:
             self.get_logger().warning(
-                f'head pose in frame {msg.header.frame_id!r} ignored: expected '
+                f'head poses in frame {batch.header.frame_id!r} ignored: expected '
                 f'{names.FRAME_WALL!r}', throttle_duration_sec=5.0)
             return
-        stamp = _seconds(msg.header.stamp)
-        if not self.runner.add_pose(stamp, msg.pose.position.x, msg.pose.position.y,
-                                    self._now(), self._steady.now().nanoseconds * 1e-9):
-            self.get_logger().warning('non-finite head pose ignored', throttle_duration_sec=5.0)
-            return
-        if self._pose is None or stamp >= _seconds(self._pose.header.stamp):
-            self._pose = msg
+        now, steady = self._now(), self._steady.now().nanoseconds * 1e-9
+        for msg in batch.poses:
+            stamp = _seconds(msg.header.stamp)
+            if not self.runner.add_pose(stamp, msg.pose.position.x, msg.pose.position.y,
+                                        now, steady):
+                self.get_logger().warning('non-finite head pose ignored',
+                                          throttle_duration_sec=5.0)
+                continue
+            if self._pose is None or stamp >= _seconds(self._pose.header.stamp):
+                self._pose = msg
+        if batch.poses:
+            self._saw_backend_stamp(_seconds(batch.poses[-1].header.stamp))
+            self._tick()
 
-    def _on_motor(self, msg: MotorState) -> None:
-        self._motor = msg
-        self._motor_received = self._steady.now().nanoseconds * 1e-9
-        waiters, self._motor_waiters = self._motor_waiters, []
+    def _on_backend(self, msg: BackendState) -> None:
+        self._backend = msg
+        self._backend_received = self._steady.now().nanoseconds * 1e-9
+        self._saw_backend_stamp(_seconds(msg.header.stamp))
+        waiters, self._backend_waiters = self._backend_waiters, []
         for future in waiters:
             if not future.done():
                 future.set_result(msg)
+        self._tick()
+
+    def _on_cancel(self, goal: ServerGoalHandle) -> CancelResponse:
+        # the goal's own coroutine reports the end once the pulse in flight is done
+        for job, handle in list(self._goals.items()):
+            if handle is goal:
+                job.request_stop(Outcome.CANCELED, 'canceled by the client')
+        return CancelResponse.ACCEPT
+
+    def _saw_backend_stamp(self, stamp: float) -> None:
+        self._backend_stamp = max(self._backend_stamp, stamp)
 
     def _on_metrics(self, msg: JumpMetrics) -> None:
         self._metrics.append(msg)
 
     # ---- helpers ------------------------------------------------------------------------------
     def _now(self) -> float:
-        """Return the backend's clock [s]: ROS time, /clock under use_sim_time."""
-        return self.get_clock().now().nanoseconds * 1e-9
+        """Return the backend's clock [s]: ROS time (/clock under use_sim_time), or later.
+
+        A sim publishes /clock 10 times a second of wall time, so at real_time_factor 5 the
+        node's clock can be 0.5 s behind the stamps the backend sends; a pulse sent on a DONE
+        is never stamped before that DONE.
+        """
+        return max(self.get_clock().now().nanoseconds * 1e-9, self._backend_stamp)
 
     def position(self) -> Point | None:
         """Return the newest head position [m] in the wall frame, None when stale."""
@@ -281,32 +318,34 @@ class GaitNode(Node):
         return newest.xy
 
     def _backend_problem(self) -> str | None:
-        silent = self._steady.now().nanoseconds * 1e-9 - self._motor_received
-        if self._motor is None:
-            return f'no motor state on {self.resolve_topic_name(names.MOTOR_STATE)} yet'
+        silent = self._steady.now().nanoseconds * 1e-9 - self._backend_received
+        topic = self.resolve_topic_name(names.BACKEND_STATE)
+        if self._backend is None:
+            return f'no backend state on {topic} yet'
         if silent > self._p('backend_timeout'):
-            topic = self.resolve_topic_name(names.MOTOR_STATE)
-            return f'last motor state on {topic} {silent:.1f} s ago'
+            return f'last backend state on {topic} {silent:.1f} s ago'
+        if not self._backend.ready:
+            return f'backend not ready: {self._backend.state}'
         return None
 
     def _motors_problem(self) -> str | None:
-        motor = self._motor
-        if motor is None:
-            topic = self.resolve_topic_name(names.MOTOR_STATE)
+        state = self._backend
+        if state is None:
+            topic = self.resolve_topic_name(names.BACKEND_STATE)
             return f'motor state unknown: nothing received on {topic}'
-        if motor.estop:
+        if state.estop:
             return f'emergency stop latched: call {self.resolve_service_name(names.ENABLE)}'
-        if not motor.enabled:
+        if not state.enabled:
             return f'motors disabled: call {self.resolve_service_name(names.ENABLE)}'
         return None
 
-    def _first_motor_state(self, timeout: float) -> Future:
-        """Return a future done with the first motor state, or with None after ``timeout`` s."""
+    def _first_backend_state(self, timeout: float) -> Future:
+        """Return a future done with the first backend state, or with None after ``timeout`` s."""
         future = Future()
-        if self._motor is not None:
-            future.set_result(self._motor)
+        if self._backend is not None:
+            future.set_result(self._backend)
             return future
-        self._motor_waiters.append(future)
+        self._backend_waiters.append(future)
 
         def expire() -> None:
             timer.cancel()
@@ -318,9 +357,24 @@ class GaitNode(Node):
         return future
 
     # ---- the timer: all computing happens here ------------------------------------------------
+    def _follow_poses(self, steady: float) -> None:
+        """Take the head poses while a job runs or a pulse awaits its measurement."""
+        r = self.runner
+        if (r.job is not None and r.job.running) or r.in_flight is not None or r.unmeasured:
+            self._idle_since = math.inf
+            if self._pose_sub is None:
+                self._pose_sub = self.create_subscription(
+                    Path, names.HEAD_POSE_BATCH, self._on_poses, qos.BATCH_LISTENER)
+        elif self._idle_since == math.inf:
+            self._idle_since = steady
+        elif self._pose_sub is not None and steady - self._idle_since > POSE_LINGER:
+            self.destroy_subscription(self._pose_sub)
+            self._pose_sub = None
+
     def _tick(self) -> None:
         now = self._now()
         steady = self._steady.now().nanoseconds * 1e-9
+        self._follow_poses(steady)
         for job, handle in list(self._goals.items()):
             if handle.is_cancel_requested:
                 job.request_stop(Outcome.CANCELED, 'canceled by the client')
@@ -334,7 +388,7 @@ class GaitNode(Node):
         pulse = self.runner.poll(now, self._backend_problem(), steady)
         if pulse is not None:
             msg = pulse_to_msg(pulse)
-            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.header.stamp = stamp_from_seconds(now)
             self.pulse_pub.publish(msg)
             self._last_pulse_msg = msg
         for job, handle in list(self._goals.items()):
@@ -404,12 +458,13 @@ class GaitNode(Node):
             response.message = str(err)
             self.get_logger().warning(f'SetGait rejected: {err}')
             return response
-        await self._first_motor_state(self._p('input_wait'))  # a node that just started
+        await self._first_backend_state(self._p('input_wait'))  # a node that just started
         problem = self._motors_problem()
         if problem is not None:
             response.accepted, response.message = False, problem
             return response
         self.runner.start(GaitJob(spec, request.pulses), f'preempted by SetGait {regime.label}')
+        self._tick()
         response.accepted = True
         count = f'{request.pulses} pulses' if request.pulses else 'until stopped'
         response.message = f'{spec.describe()}, {count}'
@@ -468,6 +523,7 @@ class GaitNode(Node):
         job.add_done_callback(lambda _job: ended.done() or ended.set_result(True))
         self._goals[job] = goal_handle
         self.runner.start(job, 'preempted by a newer steer goal')
+        self._tick()
         try:
             await ended
         finally:

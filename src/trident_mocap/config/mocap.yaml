@@ -5,8 +5,8 @@ mocap_node:
   ros__parameters:
     input_type: markers          # markers (MarkerSet) | pose (PoseStamped) | transform (TransformStamped)
     input_topic: ''              # '' = /trident/mocap/markers, /vrpn_mocap/trident/pose or /vicon/trident/trident
-    use_telemetry: true          # motor work from /joint_states and /trident/motor_state
-    process_rate: 50.0           # [Hz] head-pose processing timer
+    use_telemetry: true          # motor work from /trident/telemetry_batch
+    process_rate: 20.0           # [Hz] head-pose processing timer and head-pose batches
     metrics_rate: 10.0           # [Hz] jump detection timer
     expected_rate: 100.0         # [Hz] Vicon frame rate
     units: m                     # m or mm

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.time import Time
-from sensor_msgs.msg import JointState
 
 from trident_common import names
 from trident_common.frames import wall_rotation, wall_to_world
@@ -17,7 +16,7 @@ from trident_common_ros import qos
 from trident_mocap.markers import contract_markers
 from trident_mocap.mocap_node import MocapNode
 from trident_mocap.synthetic import staircase
-from trident_msgs.msg import JumpMetrics, MarkerSet, MotorState
+from trident_msgs.msg import JumpMetrics, MarkerSet, TelemetryBatch
 
 N_JUMPS = 4
 
@@ -250,30 +249,24 @@ def test_parameters_are_validated(rig) -> None:
     assert r.node.analyzer.params.min_jump == 0.004
 
 
-def test_motor_work_from_joint_states_and_currents(rig) -> None:
+def test_motor_work_from_telemetry_batches(rig) -> None:
     t, head, theta, truth = _capture(5)
     r = rig(k_t=0.1)
     markers = r.publisher(MarkerSet, names.MOCAP_MARKERS)
-    joints = r.peer.create_publisher(JointState, names.JOINT_STATES, qos.TELEMETRY)
-    motors = r.peer.create_publisher(MotorState, names.MOTOR_STATE, qos.TELEMETRY)
-    assert r.spin(r.executor, lambda: joints.get_subscription_count() > 0
-                  and motors.get_subscription_count() > 0, 5.0)
-    tel = []
-    for tk in np.arange(t[0], t[-1], 0.005):
-        js = JointState(name=list(names.JOINT_NAMES), position=[0.0, 0.0],
-                        velocity=[2.0, -2.0], effort=[0.0, 0.0])
-        js.header.stamp = _stamp(tk)
-        ms = MotorState(current=[0.5, -0.5], enabled=True)
-        ms.header.stamp = _stamp(tk)
-        tel.append((js, ms))
-    for i in range(0, len(tel), 40):
-        for js, ms in tel[i:i + 40]:
-            joints.publish(js)
-            motors.publish(ms)
-        goal = 2 * min(i + 40, len(tel))
-        assert r.spin(r.executor, lambda g=goal: len(r.node._joints) + len(r.node._motors)
-                      + sum(len(c[0]) for b in (r.node.analyzer.joints, r.node.analyzer.motors)
-                            for c in b.chunks) >= g, 5.0, step=0.001)
+    batches = r.peer.create_publisher(TelemetryBatch, names.TELEMETRY_BATCH, qos.BATCH)
+    assert r.spin(r.executor, lambda: batches.get_subscription_count() > 0, 5.0)
+    stamps = np.arange(t[0], t[-1], 0.005)
+    sent = 0
+    for i in range(0, len(stamps), 10):  # 10 samples a batch, as sim_node at real time
+        chunk = stamps[i:i + 10]
+        n = len(chunk)
+        batches.publish(TelemetryBatch(stamps=[_stamp(tk) for tk in chunk],
+                                       position=[0.0] * 2 * n, velocity=[2.0, -2.0] * n,
+                                       effort=[0.0] * 2 * n, current=[0.5, -0.5] * n,
+                                       duty=[0.0] * 2 * n, bus_voltage=[11.0] * n))
+        sent += n
+        assert r.spin(r.executor, lambda g=sent: len(r.node._telemetry) * 10 + sum(
+            len(c[0]) for c in r.node.analyzer.joints.chunks) >= g, 5.0, step=0.001)
     r.pump(markers, _marker_msgs(t, head, theta))
     _check_jumps(r, truth)
     for msg in r.jumps:

@@ -90,6 +90,16 @@ class LiveAnalyzer:
         self.joints.append([t], [gamma[0]], [gamma[1]], [gamma_dot[0]], [gamma_dot[1]],
                            [e[0]], [e[1]])
 
+    def add_telemetry(self, t: np.ndarray, gamma: np.ndarray, gamma_dot: np.ndarray,
+                      effort: np.ndarray, current: np.ndarray) -> None:
+        """Append a batch of joint and motor samples (each (N, 2) but ``t``; NaN = unknown)."""
+        if not len(t):
+            return
+        self.joints.append(t, gamma[:, 0], gamma[:, 1], gamma_dot[:, 0], gamma_dot[:, 1],
+                           effort[:, 0], effort[:, 1])
+        if np.isfinite(current).any():
+            self.motors.append(t, current[:, 0], current[:, 1])
+
     def add_motors(self, t: float, current: np.ndarray) -> None:
         """Append one motor-current sample [A]."""
         self.motors.append([t], [current[0]], [current[1]])

@@ -2,6 +2,12 @@
 
 Also TF: ``world -> wall`` on ``/tf_static`` (the wall this node maps the mocap data with) and
 ``wall -> <frame_prefix>head`` on ``/tf`` with the stamp of each head pose.
+
+Every frame is kept (the metrics need each one), but the node wakes for the mocap frames, one
+telemetry batch per batch period and its timers only; each processing pass publishes its head
+poses one by one on ``trident/head_pose`` (recorders, viewers) and together on
+``trident/head_pose_batch`` (the closed loop), so the control loop gets every new pose as soon
+as it is computed, whatever backlog the metrics work through (docs/contract.md#batches).
 """
 from __future__ import annotations
 
@@ -11,6 +17,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TransformStamped
+from nav_msgs.msg import Path
 import numpy as np
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -18,10 +25,10 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.clock import Clock, ClockType
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
 from trident_common import names
@@ -46,13 +53,12 @@ from trident_mocap.monitor import IngestMonitor
 from trident_mocap.samples import (
     SampleError,
     frames_from_stamps,
-    joint_sample,
     marker_sample,
-    motor_sample,
     pose_sample,
     stack_markers,
+    telemetry_chunk,
 )
-from trident_msgs.msg import JumpMetrics, MarkerSet, MotorState
+from trident_msgs.msg import JumpMetrics, MarkerSet, TelemetryBatch
 
 INPUTS = {'markers': (MarkerSet, names.MOCAP_MARKERS),
           'pose': (PoseStamped, names.MOCAP_POSE),
@@ -76,9 +82,10 @@ PARAMETERS: dict[str, tuple[Any, str, dict[str, Any]]] = {
                    '(geometry_msgs/PoseStamped) | transform (geometry_msgs/TransformStamped)',
                    {'read_only': True}),
     'input_topic': ('', 'input topic; empty = the default for input_type', {'read_only': True}),
-    'use_telemetry': (True, 'use /joint_states and /trident/motor_state for the motor work',
+    'use_telemetry': (True, "use the backend's trident/telemetry_batch for the motor work",
                       {'read_only': True}),
-    'process_rate': (50.0, '[Hz] rate of the head-pose processing timer',
+    'process_rate': (20.0, '[Hz] rate of the head-pose processing timer (and of the '
+                     'head-pose batches)',
                      {'read_only': True, **_range(1.0, 1000.0)}),
     'metrics_rate': (10.0, '[Hz] rate of the jump detection timer',
                      {'read_only': True, **_range(0.1, 100.0)}),
@@ -171,8 +178,7 @@ class MocapNode(Node):
         self.layout = LayoutLearner()  # head-marker layout, learned from the first frames
         self.monitor = IngestMonitor(self._values['expected_rate'])
         self._pending: list[Any] = []
-        self._joints: list[tuple] = []
-        self._motors: list[tuple] = []
+        self._telemetry: list[TelemetryBatch] = []
         self._t0: float | None = None
         self._last_report = self.get_clock().now()
 
@@ -180,19 +186,21 @@ class MocapNode(Node):
         self.input_topic = self._values['input_topic'] or default_topic
         self.create_subscription(msg_type, self.input_topic, self._on_input, qos.MEASUREMENT)
         if self._values['use_telemetry']:
-            self.create_subscription(JointState, names.JOINT_STATES, self._on_joints,
-                                     qos.MEASUREMENT)
-            self.create_subscription(MotorState, names.MOTOR_STATE, self._on_motors,
-                                     qos.MEASUREMENT)
+            self.create_subscription(TelemetryBatch, names.TELEMETRY_BATCH,
+                                     self._telemetry.append, qos.BATCH_LISTENER)
         self.pose_pub = self.create_publisher(PoseStamped, names.HEAD_POSE, qos.TELEMETRY)
+        self.batch_pub = self.create_publisher(Path, names.HEAD_POSE_BATCH, qos.BATCH)
         self.metrics_pub = self.create_publisher(JumpMetrics, names.JUMP_METRICS, qos.EVENTS)
         self.diag_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                               qos.DIAGNOSTICS)
         self.tf_pub = self.create_publisher(TFMessage, names.TF, qos.TF)
         self.tf_static_pub = self.create_publisher(TFMessage, names.TF_STATIC, qos.TF_STATIC)
         self._publish_wall()
-        self.create_timer(1.0 / self._values['process_rate'], self._process)
-        self.create_timer(1.0 / self._values['metrics_rate'], self._detect)
+        # Steady: poses go out at process_rate of wall time, however often /clock comes (a sim
+        # sends it 10 times a wall second) or whether it stops (a paused replay).
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0 / self._values['process_rate'], self._process, clock=steady)
+        self.create_timer(1.0 / self._values['metrics_rate'], self._detect, clock=steady)
         self.create_timer(1.0, self._report)
         self.get_logger().info(f'mocap_node: {self.input_type} on {self.input_topic}, units '
                                f'{self.marker_config.units}, publishing '
@@ -247,24 +255,19 @@ class MocapNode(Node):
             self.monitor.frame(frame, stamp, received, 1, 0 if seen else 1)
         self._pending.append(sample)
 
-    def _on_joints(self, msg: JointState) -> None:
-        try:
-            self._joints.append(joint_sample(msg, names.JOINT_NAMES))
-        except SampleError as exc:
-            self.monitor.error(str(exc))
-            self.get_logger().warning(f'joint state rejected: {exc}', throttle_duration_sec=5.0)
-
-    def _on_motors(self, msg: MotorState) -> None:
-        self._motors.append(motor_sample(msg))
-
     # Timers compute -------------------------------------------------------------------------
     def _process(self) -> None:
         pending, self._pending = self._pending, []
-        for t, gamma, gamma_dot, effort in self._joints:
-            self.analyzer.add_joints(t, gamma, gamma_dot, effort)
-        for t, current in self._motors:
-            self.analyzer.add_motors(t, current)
-        self._joints, self._motors = [], []
+        batches, self._telemetry[:] = list(self._telemetry), []
+        for msg in batches:
+            try:
+                c = telemetry_chunk(msg)
+            except SampleError as exc:
+                self.monitor.error(str(exc))
+                self.get_logger().warning(f'telemetry batch rejected: {exc}',
+                                          throttle_duration_sec=5.0)
+                continue
+            self.analyzer.add_telemetry(c.t, c.gamma, c.gamma_dot, c.effort, c.current)
         if not pending:
             return
         try:
@@ -311,6 +314,8 @@ class MocapNode(Node):
     def _publish_poses(self, stamps: np.ndarray, xy: np.ndarray, heading: np.ndarray) -> None:
         order = np.argsort(stamps, kind='stable')
         tf = TFMessage()
+        batch = Path()
+        batch.header.frame_id = names.FRAME_WALL
         for i in order:
             if not (np.isfinite(xy[i]).all() and math.isfinite(heading[i])):
                 continue  # occluded: no pose rather than an invented one
@@ -322,11 +327,14 @@ class MocapNode(Node):
             msg.pose.orientation.z = math.sin(0.5 * float(heading[i]))
             msg.pose.orientation.w = math.cos(0.5 * float(heading[i]))
             self.pose_pub.publish(msg)
+            batch.poses.append(msg)
             frame = head_in_wall(float(xy[i, 0]), float(xy[i, 1]), float(heading[i]),
                                  prefix=self.frame_prefix)
             tf.transforms.append(fill(TransformStamped(), frame, msg.header.stamp))
         if tf.transforms:
             self.tf_pub.publish(tf)
+            batch.header.stamp = batch.poses[-1].header.stamp
+            self.batch_pub.publish(batch)
 
     def _report(self) -> None:
         now = self.get_clock().now()
@@ -344,7 +352,7 @@ class MocapNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the mocap node until Ctrl-C / SIGTERM."""
-    # Only plain callbacks, 100 Hz markers and 400 Hz telemetry: rclpy's events executor takes
+    # Only plain callbacks, 100 Hz markers and 20 Hz batches: rclpy's events executor takes
     # about half the CPU of the stock one here, which a loaded or stalled mocap node needs to
     # keep up (bench/bench_steer_robustness.py, mocap_node stalled 0.7 s a second).
     return spin_node(MocapNode, args, executor=EventsExecutor)

@@ -124,3 +124,35 @@ def motor_sample(msg: Any) -> tuple[float, np.ndarray]:
     if len(cur) != 2 or not np.isfinite(cur).all():
         cur = np.full(2, math.nan)
     return stamp_seconds(msg.header.stamp), cur
+
+
+@dataclass
+class TelemetryChunk:
+    """The samples of one trident_msgs/TelemetryBatch as arrays."""
+
+    t: np.ndarray  # (N,) [s]
+    gamma: np.ndarray  # (N, 2) [rad]
+    gamma_dot: np.ndarray  # (N, 2) [rad/s]
+    effort: np.ndarray  # (N, 2) [N*m], NaN where the batch has none
+    current: np.ndarray  # (N, 2) [A], NaN where the batch has none
+
+
+def telemetry_chunk(msg: Any) -> TelemetryChunk:
+    """Convert a trident_msgs/TelemetryBatch (docs/contract.md#batches).
+
+    :raises SampleError: if the joint arrays do not hold two values per sample.
+    """
+    t = np.array([stamp_seconds(s) for s in msg.stamps], dtype=float)
+    n = len(t)
+
+    def pairs(values: Any, name: str, required: bool) -> np.ndarray:
+        a = np.asarray(values, dtype=float)
+        if len(a) == 2 * n:
+            return a.reshape(n, 2)
+        if required or len(a):
+            raise SampleError(f'TelemetryBatch: {len(a)} {name} values for {n} samples '
+                              '(expected 2 per sample)')
+        return np.full((n, 2), math.nan)
+    return TelemetryChunk(t, pairs(msg.position, 'position', True),
+                          pairs(msg.velocity, 'velocity', True),
+                          pairs(msg.effort, 'effort', False), pairs(msg.current, 'current', False))

@@ -254,7 +254,8 @@ def test_simulation_error_is_reported_and_the_node_keeps_running(
     try:
         assert spin(executor, lambda: client.enable.service_is_ready() and client.joints, 10.0)
         call(executor, spin, client.enable, SetBool.Request(data=True))
-        send(client, 90 * DEG, 500 * DEG, pid=1)
+        # long enough (2.3 s of sim time) to be still running when the test has seen it start
+        send(client, 90 * DEG, 500 * DEG, rest=2.0, pid=1)
         assert spin(executor, lambda: (S.COMPRESSING, '') in states(client, 1), 5.0)
         s = node._backend.plant.state  # inject a non-physical state, as a blow-up would leave
         node._backend.plant.set_state(PlantState(theta=s.theta, head=s.head,
@@ -366,3 +367,42 @@ def test_a_bad_start_up_value_exits_with_one_line(processes, tmp_path, body, mat
     assert proc.wait(20.0) == 2
     lines = processes.output(proc).strip().splitlines()
     assert lines == [f'sim_node: {match.format(path=path)}'], lines
+
+
+def test_batches_carry_every_sample_and_the_backend_state_follows_enable_and_estop(
+        processes, client, executor, spin):
+    """docs/contract.md#batches: the same samples as /joint_states, and the latched state."""
+    from std_srvs.srv import SetBool, Trigger
+
+    from trident_msgs.msg import BackendState, TelemetryBatch
+
+    batches, state = [], []
+    client.create_subscription(TelemetryBatch, names.TELEMETRY_BATCH, batches.append, qos.BATCH)
+    client.create_subscription(BackendState, names.BACKEND_STATE, state.append, qos.LATCHED)
+    connect(processes, client, executor, spin, 'publish_clock:=true')
+    assert spin(executor, lambda: len(batches) >= 6 and state, 10.0)
+    assert not state[-1].enabled and not state[-1].estop and state[-1].ready
+
+    def ns(stamp):
+        return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+    joints = {ns(j.header.stamp): tuple(j.position) for j in client.joints}
+    inside = [b for b in batches[1:-1] if min(joints) <= ns(b.stamps[0]) and
+              ns(b.stamps[-1]) <= max(joints)]
+    assert inside, (len(batches), len(joints))
+    for b in inside:
+        assert len(b.position) == len(b.velocity) == len(b.current) == 2 * len(b.stamps)
+        for i, stamp in enumerate(b.stamps):
+            assert joints[ns(stamp)] == tuple(b.position[2 * i:2 * i + 2])
+    covered = sorted(ns(s) for b in batches for s in b.stamps)
+    assert covered == sorted(set(covered))  # no sample twice
+    span = [k for k in sorted(joints) if ns(batches[1].stamps[0]) <= k <= ns(
+        batches[-2].stamps[-1])]
+    assert set(span) <= set(covered)  # and none left out
+    # one batch per wake-up, many samples each: a reader wakes 20 times a second, not 200
+    assert sum(len(b.stamps) for b in batches) / len(batches) >= 4
+    assert call(executor, spin, client.enable, SetBool.Request(data=True)).success
+    assert spin(executor, lambda: state[-1].enabled, 5.0)
+    assert call(executor, spin, client.estop, Trigger.Request()).success
+    assert spin(executor, lambda: state[-1].estop and not state[-1].enabled, 5.0)
+    assert state[-1].state == 'estop latched'

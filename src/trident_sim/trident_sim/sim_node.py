@@ -4,6 +4,10 @@ A timer advances :class:`~trident_sim.backend.SimBackend` by whole 1 kHz control
 real time scaled by ``real_time_factor``, or as fast as possible (``real_time_factor`` 0). When
 not in real time (or with ``publish_clock``) the node publishes ``/clock`` and stamps every
 message with the simulated time, so the rest of the system can run with ``use_sim_time``.
+Each wake-up (``STEP_PERIOD`` of wall time) publishes the samples it simulated one by one, as
+the robot does, and at most ``BATCH_PERIOD`` apart their batch, the backend state and ``/clock``
+(docs/contract.md#batches): every node that follows the sim wakes for those, not for each
+sample.
 The ground truth of the head goes on ``/tf`` as ``wall -> <frame_prefix>head_truth`` at
 ``TRUTH_RATE`` (every other marker frame, with its stamp), beside what mocap measures (``head``).
 """
@@ -16,6 +20,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.duration import Duration
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -27,20 +32,31 @@ from trident_common import names
 from trident_common.frames import WALL_ORIGIN, WALL_TILT
 from trident_common.robot import default_robot
 from trident_common_ros import qos
+from trident_common_ros.batches import (
+    BATCH_PERIOD,
+    BackendStatePublisher,
+    BackendStatus,
+    TelemetryBatcher,
+)
 from trident_common_ros.claim import TOKEN_PARAMETER, publish_claim
 from trident_common_ros.convert import pulse_from_msg, stamp_from_ns, stamp_from_seconds
 from trident_common_ros.parameters import ParameterError, declare_parameters
 from trident_common_ros.shutdown import spin_node
 from trident_description.frames import head_in_wall
 from trident_description.tf_convert import check_frame_prefix, tf_message
-from trident_msgs.msg import GaitPulse, MarkerSet, MotorState, PulseStatus
+from trident_msgs.msg import GaitPulse, MarkerSet, MotorState, PulseStatus, TelemetryBatch
 from trident_sim.backend import SimBackend, StatusEvent, start_state
 from trident_sim.marker_msg import MarkerSetBuilder
 from trident_sim.markers import MARKER_RATE, MarkerConfig, MarkerFrame, MarkerSource
 from trident_sim.params import ParamError, RobotParams, load_params
 
 CONTROL_RATE = 1000.0  # [Hz] the firmware's PD loop
-REALTIME_PERIOD = 0.005  # [s] wall period of the stepping timer in real-time mode
+# [s] wall period of the stepping timer in real-time mode: a wake-up of an rclpy executor costs
+# about as much as simulating 20 control periods, and 20 ms keeps the markers' bursts short
+STEP_PERIOD = 0.02
+# [s] wall between two /clock messages: every use_sim_time node wakes for each, and none needs
+# more (gait_node and mocap_node act on stamps and steady timers; docs/contract.md#batches)
+CLOCK_PERIOD = 0.1
 FAST_CHUNK = 0.1  # [s] simulated per timer callback when running as fast as possible
 MAX_LAG = 0.2  # [s] simulated; further behind than this the real-time anchor is reset
 MAX_TELEMETRY_RATE = 1000.0  # [Hz] docs/contract.md#backend-topics
@@ -75,6 +91,9 @@ class SimNode(Node):
         self._set_telemetry_rate(g('telemetry_rate').value)
         self._rtf = g('real_time_factor').value
         self._clock_on = g('publish_clock').value or self._rtf != 1.0
+        self._clock_sent = -math.inf  # [s] monotonic
+        self._batch_sent = -math.inf  # [s] monotonic
+        self._batcher = TelemetryBatcher()
         self._anchor = (time.monotonic(), 0)
         self._anchor_ros = self.get_clock().now().nanoseconds  # [ns] ROS time at the anchor
         self._lags = 0
@@ -92,6 +111,9 @@ class SimNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                qos.DIAGNOSTICS)
         self._clock_pub = self.create_publisher(Clock, names.CLOCK, qos.CLOCK)
+        self._batch_pub = self.create_publisher(TelemetryBatch, names.TELEMETRY_BATCH,
+                                                qos.BATCH)
+        self._state = BackendStatePublisher(self)
         self._tf_pub = self.create_publisher(TFMessage, names.TF, qos.TF)
         self._frame_prefix = check_frame_prefix(g('frame_prefix').value)
         self.create_subscription(GaitPulse, names.GAIT_PULSE, self._on_pulse, qos.COMMAND)
@@ -226,7 +248,7 @@ class SimNode(Node):
         self._ticks_per_telemetry = max(1, round(CONTROL_RATE / rate))
 
     def _timer_period(self) -> float:
-        return 0.0 if self._rtf == 0.0 else REALTIME_PERIOD
+        return 0.0 if self._rtf == 0.0 else STEP_PERIOD
 
     # Stepping
 
@@ -261,6 +283,29 @@ class SimNode(Node):
                     self._publish_markers(frame)
             if ticks % self._ticks_per_telemetry == 0:
                 self._publish_telemetry()
+        self._publish_periodic()
+
+    def _publish_periodic(self, force: bool = False) -> None:
+        """Publish the batch, ``/clock`` and the backend state when due (wall time)."""
+        now = time.monotonic()
+        if force or now - self._batch_sent >= BATCH_PERIOD:
+            batch = self._batcher.take()
+            if batch is not None:
+                self._batch_pub.publish(batch)
+                self._batch_sent = now
+        stamp = self._now()
+        if self._clock_on and (force or now - self._clock_sent >= CLOCK_PERIOD):
+            self._clock_msg.clock = stamp
+            self._clock_pub.publish(self._clock_msg)
+            self._clock_sent = now
+        self._publish_state(stamp, force)
+
+    def _publish_state(self, stamp: Time, force: bool = False) -> None:
+        b = self._backend
+        text = 'estop latched' if b.estopped else \
+            'motors enabled' if b.enabled else 'motors disabled'
+        self._state.update(BackendStatus(b.enabled, b.estopped, True, text,
+                                         b.telemetry().bus_voltage), stamp, force)
 
     def _reanchor(self) -> None:
         self._anchor = (time.monotonic(), self._backend.ticks)
@@ -286,9 +331,8 @@ class SimNode(Node):
     def _publish_telemetry(self) -> None:
         tel = self._backend.telemetry()
         stamp = self._now()
-        if self._clock_on:
-            self._clock_msg.clock = stamp
-            self._clock_pub.publish(self._clock_msg)
+        self._batcher.add(stamp.sec * 1_000_000_000 + stamp.nanosec, tel.gamma, tel.gamma_dot,
+                          tel.tau, tel.current, tel.duty, tel.bus_voltage)
         js = self._joint_msg
         js.header.stamp = stamp
         js.position, js.velocity, js.effort = tel.gamma, tel.gamma_dot, tel.tau
@@ -300,10 +344,12 @@ class SimNode(Node):
         self._motor_pub.publish(msg)
 
     def _publish_motor(self) -> None:
+        """Publish the motor state at once (it changed), on motor_state and backend_state."""
         tel = self._backend.telemetry()
         msg = MotorState(enabled=tel.enabled, estop=tel.estop, bus_voltage=tel.bus_voltage)
         msg.header.stamp = self._now()
         self._motor_pub.publish(msg)
+        self._publish_state(msg.header.stamp)
 
     def _publish_markers(self, frame: MarkerFrame) -> None:
         self._marker_pub.publish(self._marker_msg.build(frame, self._stamp_at(frame.t)))
@@ -389,7 +435,8 @@ class SimNode(Node):
         if self.context.ok():  # after SIGINT/SIGTERM the context is already shut down
             self._publish_status(events)
             self._publish_motor()
-            for pub in (self._motor_pub, self._status_pub):  # let the last word reach readers
+            for pub in (self._motor_pub, self._status_pub, self._state.publisher):
+                # let the last word reach readers
                 pub.wait_for_all_acked(Duration(seconds=SHUTDOWN_ACK_TIMEOUT))
             self.get_logger().info('shutdown: motors disabled')
         super().destroy_node()
@@ -399,4 +446,4 @@ def main(args: list[str] | None = None) -> int:
     """Run the simulated robot until Ctrl-C / SIGTERM (both disable the motors first)."""
     # The context stays valid until destroy_node has reported the motors disabled (the
     # stepping timer wakes the executor every few ms, so the interrupt is seen promptly).
-    return spin_node(SimNode, args)
+    return spin_node(SimNode, args, executor=EventsExecutor)
