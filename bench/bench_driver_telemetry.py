@@ -212,9 +212,8 @@ def floor_publisher(rate: float, seconds: float, domain: str, conn) -> None:
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from trident_common import names
+    from trident_common import cdr, names
     from trident_common_ros import qos
-    from trident_driver import cdr
     from trident_driver.messages import Version
     from trident_msgs.msg import MotorState
 

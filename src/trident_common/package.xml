@@ -16,6 +16,11 @@
        would be a cycle: every package that uses trident_common declares trident_description. -->
 
   <test_depend>python3-pytest</test_depend>
+  <!-- test_cdr.py: the hand-written CDR against rclpy's own serialisation -->
+  <test_depend>rclpy</test_depend>
+  <test_depend>sensor_msgs</test_depend>
+  <test_depend>trident_msgs</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-pytest-rerunfailures</test_depend>
 

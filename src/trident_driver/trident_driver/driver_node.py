@@ -32,7 +32,7 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
-from trident_common import names
+from trident_common import cdr, names
 from trident_common.pulse import DISABLED_REASON, ESTOP_REASON, StatusEvent
 from trident_common.robot import default_robot
 from trident_common_ros import qos
@@ -42,7 +42,6 @@ from trident_common_ros.convert import pulse_from_msg
 from trident_common_ros.gil_free import GilFreePublisher, PublishError
 from trident_common_ros.parameters import declare_parameters
 from trident_common_ros.shutdown import spin_node
-from trident_driver import cdr
 from trident_driver.clock import ClockFit
 from trident_driver.framing import Packet
 from trident_driver.messages import (

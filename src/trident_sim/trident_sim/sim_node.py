@@ -28,7 +28,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 from tf2_msgs.msg import TFMessage
 
-from trident_common import names
+from trident_common import cdr, names
 from trident_common.frames import WALL_ORIGIN, WALL_TILT
 from trident_common.robot import default_robot
 from trident_common_ros import qos
@@ -100,8 +100,8 @@ class SimNode(Node):
         self._errors_seen = 0
         self._diag_mark = (time.monotonic(), 0)
         # Reused messages: building rclpy messages costs more than publishing them.
-        self._joint_msg = JointState(name=list(names.JOINT_NAMES))
-        self._motor_msg = MotorState()
+        self._joint_cdr = cdr.JointStateEncoder(names.JOINT_NAMES)
+        self._motor_cdr = cdr.MotorStateEncoder()
         self._clock_msg = Clock()
         self._marker_msg = MarkerSetBuilder()
         self._joint_pub = self.create_publisher(JointState, names.JOINT_STATES, qos.TELEMETRY)
@@ -333,15 +333,14 @@ class SimNode(Node):
         stamp = self._now()
         self._batcher.add(stamp.sec * 1_000_000_000 + stamp.nanosec, tel.gamma, tel.gamma_dot,
                           tel.tau, tel.current, tel.duty, tel.bus_voltage)
-        js = self._joint_msg
-        js.header.stamp = stamp
-        js.position, js.velocity, js.effort = tel.gamma, tel.gamma_dot, tel.tau
-        self._joint_pub.publish(js)
-        msg = self._motor_msg
-        msg.header.stamp = stamp
-        msg.current, msg.duty, msg.torque = tel.current, tel.duty, tel.tau
-        msg.bus_voltage, msg.enabled, msg.estop = tel.bus_voltage, tel.enabled, tel.estop
-        self._motor_pub.publish(msg)
+        # pre-serialised, as the driver does: rclpy's message conversion costs more than the DDS
+        # write (trident_common.cdr)
+        sec, nanosec = stamp.sec, stamp.nanosec
+        self._joint_pub.publish(self._joint_cdr.encode(sec, nanosec, tel.gamma, tel.gamma_dot,
+                                                       tel.tau))
+        self._motor_pub.publish(self._motor_cdr.encode(sec, nanosec, tel.current, tel.duty,
+                                                       tel.tau, tel.bus_voltage, tel.enabled,
+                                                       tel.estop))
 
     def _publish_motor(self) -> None:
         """Publish the motor state at once (it changed), on motor_state and backend_state."""

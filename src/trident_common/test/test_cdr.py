@@ -6,7 +6,7 @@ import pytest
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-from trident_driver import cdr
+from trident_common import cdr
 from trident_msgs.msg import MotorState
 
 finite = st.floats(allow_nan=False, allow_infinity=False)

@@ -1,9 +1,10 @@
 """Hand-rolled CDR (little-endian, XCDR1) encoders for the two 1 kHz messages.
 
 rclpy's Python -> C message conversion plus serialisation costs tens of microseconds per
-message; at 1 kHz telemetry that is a large share of a core. The driver publishes these
-pre-serialised bytes instead (``Publisher.publish`` accepts ``bytes``). Pure: no rclpy; the
-tests check byte equality with ``rclpy.serialization.serialize_message``.
+message; at 1 kHz telemetry that is a large share of a core. Both backends (driver_node at
+1 kHz, sim_node at 200-1000 Hz of simulated time) publish these pre-serialised bytes instead
+(``Publisher.publish`` accepts ``bytes``). Pure: no rclpy; the tests check byte equality with
+``rclpy.serialization.serialize_message``.
 """
 from __future__ import annotations
 
