@@ -6,6 +6,12 @@ are ``solve_ivp`` terminal events, and each command segment is integrated separa
 PD command is never integrated across a breakpoint. Same state layout (including the two work
 integrals), same RK45 method and the same rtol/atol as the batched integrator.
 
+It models what the project models: the joint stops of docs/joint_stops_and_slip.md#joint-stops
+(the stop torque :func:`trident_sim.stops.stop_torque` added to the motor torque in both
+phases, so it enters the head reaction Fy_1 too; the work integrals count the motor torque
+only), unless ``params.joint_stop`` is 'none'. The slip rule only acts at a landing, after the
+apex where the baseline ends.
+
 Known difference from the batched integrator: after a lift-off event whose released head
 would not rise (spines held in tension) the baseline only re-tests at breakpoints.
 """
@@ -21,6 +27,7 @@ from trident_common.pulse import Pulse
 from trident_sim.controller import PulseCommand, clip_envelope_array
 from trident_sim.dynamics import newton_euler_flight, newton_euler_stance
 from trident_sim.params import RobotParams
+from trident_sim.stops import stop_torque
 
 
 @dataclass
@@ -51,16 +58,19 @@ def _dynamics(params: RobotParams, cmd: PulseCommand, seg: int, flight: bool, t:
     tc = np.array([params.kp * (gc - g[0]) + params.kd * (wc - gd[0]),
                    params.kp * (-gc - g[1]) + params.kd * (-wc - gd[1])])
     tau = clip_envelope_array(tc, gd, params)
+    # the stops act between the links like the motor, but do no motor work (power below)
+    acting = tau + np.array([stop_torque(g[0], gd[0], params),
+                             stop_torque(g[1], gd[1], params)]) if params.stops else tau
     half = params.L / 2
     c1, s1 = math.cos(th[0]), math.sin(th[0])
     if flight:
         v1 = hv + half * td[0] * np.array([-s1, c1])
-        tdd, a1, _ = newton_euler_flight(params, th, td, v1, tau, drag)
+        tdd, a1, _ = newton_euler_flight(params, th, td, v1, acting, drag)
         hacc = a1 - half * np.array([-s1 * tdd[0] - c1 * td[0] ** 2,
                                      c1 * tdd[0] - s1 * td[0] ** 2])
         fy1 = 0.0
     else:
-        tdd, forces = newton_euler_stance(params, th, td, tau, drag)
+        tdd, forces = newton_euler_stance(params, th, td, acting, drag)
         hv, hacc, fy1 = np.zeros(2), np.zeros(2), forces[0, 1]
     power = tau * gd
     return np.concatenate([hv, td, hacc, tdd, [power.sum(), np.maximum(power, 0).sum()]]), fy1
