@@ -15,15 +15,21 @@ C_y x1.5, slip 7 mm and stall torque x0.85, plus encoder and marker noise) is ru
 Each is repeated (``--repeats``, interleaved: the machine is shared); medians and their ratios
 are printed, with the estimates of each (they must agree within their intervals).
 
-Run: ``python bench/bench_calibrate.py`` (``--jumps 30 --repeats 3``). With ``--coverage 20`` it
-runs the coverage study of the intervals instead (20 fits of C_y and slip on fresh recordings).
+Oracle (benchcheck.py): the estimates of the per-point batches and of solve_ivp lie within the
+batched fit's 95% intervals of its estimates; the ratio solve_ivp / batched fails only below 1x.
+
+Run: ``python bench/bench_calibrate.py`` (``--jumps 30 --repeats 3``; ``--quick``: 8 jumps, one
+run each). With ``--coverage 20`` it runs the coverage study of the intervals instead (20 fits
+of C_y and slip on fresh recordings).
 """
 from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
 import os
+import pathlib
 import statistics
+import sys
 import time
 
 import numpy as np
@@ -35,6 +41,9 @@ from trident_sim.params import RobotParams
 from trident_sim.studies import identify
 from trident_sim.studies.recordings import MeasuredJump
 from trident_sim.studies.synthetic import lab_pulses, record_jumps, recording_from_raw
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from benchcheck import Oracle, add_quick_flag  # noqa: E402
 
 
 def solve_ivp_jump(integ: BatchIntegrator, jump: MeasuredJump, rtol: float, atol: float
@@ -154,10 +163,14 @@ def main() -> None:
     ap.add_argument('--coverage', type=int, default=0, metavar='TRIALS',
                     help='instead: the coverage study of the intervals over TRIALS fits of '
                     '5 jumps each (docs/calibration.md#checks)')
+    add_quick_flag(ap, '8 jumps, one run each')
     args = ap.parse_args()
     if args.coverage:
         coverage_study(args.coverage, 5)
         return
+    if args.quick:
+        args.jumps, args.repeats = 8, 1
+    oracle = Oracle('bench_calibrate')
     base = RobotParams()
     truth = RobotParams(c_y=1.5 * base.c_y, slip=0.007, tau_stall=0.85 * base.tau_stall)
     raw = record_jumps(truth, lab_pulses(args.jumps), np.random.default_rng(7))
@@ -196,6 +209,18 @@ def main() -> None:
     for label in ('one batch per point', 'solve_ivp per jump'):
         ratio = statistics.median(times[label]) / statistics.median(times['batched'])
         print(f'  ratio {label} / batched: {ratio:.1f}x')
+    ref = results['batched']
+    for label in ('one batch per point', 'solve_ivp per jump'):
+        off = [f'{n} {abs(v - r) / (ref.t95 * sd):.2f}' for n, v, r, sd in
+               zip(ref.names, results[label].estimate, ref.estimate, ref.std, strict=True)]
+        inside = all(abs(v - r) <= ref.t95 * sd for v, r, sd in
+                     zip(results[label].estimate, ref.estimate, ref.std, strict=True))
+        oracle.check(f'{label} estimates within the batched 95% intervals', inside,
+                     'distance / half-width: ' + ', '.join(off))
+    oracle.ratio('solve_ivp per jump / batched time',
+                 statistics.median(times['solve_ivp per jump'])
+                 / statistics.median(times['batched']))
+    oracle.finish()
 
 
 if __name__ == '__main__':

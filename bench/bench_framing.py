@@ -9,7 +9,11 @@ Timings are medians of --rounds rounds over --frames frames each, in microsecond
 a warm cache; in the driver, between two 1 ms reads, the cache is cold and each costs about
 three times as much (bench_driver_telemetry.py measures the whole driver).
 
-    python bench/bench_framing.py [--frames 20000] [--rounds 7]
+Oracle (benchcheck.py): the library COBS decodes every frame exactly as the reference does,
+and the deframer and decoder give back every frame's message; the speed-up over the
+pure-Python COBS fails only below 1x.
+
+    python bench/bench_framing.py [--frames 20000] [--rounds 7] [--quick]
 """
 from __future__ import annotations
 
@@ -27,19 +31,27 @@ from trident_driver.telemetry import to_sample
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / 'tests' / 'conformance'))
 import conformance  # noqa: E402 - the spec-only reference, beside its tests
 
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from benchcheck import Oracle, add_quick_flag  # noqa: E402
 
-def stream(n: int) -> list[bytes]:
-    """Return ``n`` TELEMETRY frames of a joint swinging at 2 Hz, 1 ms apart."""
-    frames = []
+
+def telemetry(n: int) -> list[Telemetry]:
+    """Return ``n`` TELEMETRY messages of a joint swinging at 2 Hz, 1 ms apart."""
+    out = []
     for i in range(n):
         phase = 2.0 * math.pi * 2.0 * i * 1e-3
-        frames.append(encode(Telemetry(
+        out.append(Telemetry(
             fw_time_us=i * 1000, count1=round(300 * math.sin(phase)),
             count2=round(-300 * math.sin(phase)), rate1=7.5 * math.cos(phase),
             rate2=-7.5 * math.cos(phase), current1=0.4 * math.cos(phase), current2=0.1,
             bus_voltage=11.1, duty1=0.3 * math.cos(phase), duty2=0.0, pulse_id=i // 500,
-            phase=1 + (i // 100) % 3, flags=0x19), (i + 1) & 0xFFFF))
-    return frames
+            phase=1 + (i // 100) % 3, flags=0x19))
+    return out
+
+
+def stream(n: int) -> list[bytes]:
+    """Return ``n`` TELEMETRY frames of :func:`telemetry`, sequence numbers from 1."""
+    return [encode(m, (i + 1) & 0xFFFF) for i, m in enumerate(telemetry(n))]
 
 
 def per_frame(fn, items: list, rounds: int) -> float:
@@ -57,13 +69,24 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--frames', type=int, default=20000)
     parser.add_argument('--rounds', type=int, default=7)
+    add_quick_flag(parser, '2000 frames, 3 rounds')
     args = parser.parse_args()
+    if args.quick:
+        args.frames, args.rounds = 2000, 3
+    oracle = Oracle('bench_framing')
     frames = stream(args.frames)
     bodies = [f[:-1] for f in frames]
-    assert all(conformance.cobs_decode(b) == cobs_decode(b) for b in bodies[:2000])
+    differ = sum(conformance.cobs_decode(b) != cobs_decode(b) for b in bodies)
+    oracle.within('cobs package decodes as the reference COBS', differ, 0, 'frames differ')
     deframer = Deframer()
-    packets = [deframer.feed(f)[0] for f in frames]
+    fed = [deframer.feed(f) for f in frames]
+    packets = [p[0] for p in fed if len(p) == 1]
     messages = [decode(p) for p in packets]
+    # the integer fields (float ones travel as binary32) identify each frame
+    lost = args.frames - sum(m.count1 == t.count1 and m.fw_time_us == t.fw_time_us
+                             and m.pulse_id == t.pulse_id
+                             for m, t in zip(messages, telemetry(args.frames), strict=False))
+    oracle.within('every frame deframed and decoded to its message', lost, 0, 'frames lost')
 
     reference = per_frame(conformance.cobs_decode, bodies, args.rounds)
     library = per_frame(cobs_decode, bodies, args.rounds)
@@ -81,6 +104,8 @@ def main() -> None:
     total = feed + decoded + sample
     print(f'  decode path per frame:               {total:7.2f}  = {total * 0.1:.1f} % of a core '
           f'at 1 kHz (pure-Python COBS would add {reference - library:.1f} us)')
+    oracle.ratio('COBS speed-up over pure Python', reference / library)
+    oracle.finish()
 
 
 if __name__ == '__main__':

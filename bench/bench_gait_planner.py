@@ -3,12 +3,20 @@
 Each scenario runs a closed-loop steering session on a model robot (table displacement with 20 %
 bias and noise), timing every replan. The baseline, measured in the same run, enumerates every
 lateral-vertical-lateral pulse-count triple (both lateral directions, up to 40 pulses each) with
-the same collision checks. Target: median and p99 per replan < 10 ms.
+the same collision checks. Target: median and p99 per replan < 10 ms (timing: informative).
+
+Oracle (benchcheck.py): every session reaches its goal, and in every scenario the first plan
+costs no more than the naive planner's best by the planner's own cost (pulses, plus
+``EXCESS_WEIGHT`` per tolerance of predicted error beyond the tolerance); the speed-up fails
+only below 1x. ``--quick``: the 0- and 5-obstacle scenarios.
 """
 from __future__ import annotations
 
+import argparse
 import math
+import pathlib
 import statistics
+import sys
 import time
 
 import numpy as np
@@ -20,9 +28,12 @@ from trident_gait.displacement import (
     load_table,
     pulse_key,
 )
-from trident_gait.planner import PlannerConfig, Rect, Steps, plan_path
+from trident_gait.planner import EXCESS_WEIGHT, PlannerConfig, Rect, Steps, plan_path
 from trident_gait.regimes import make_gait
 from trident_gait.steering import STEER_REGIMES, Gaits, SteerSession
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from benchcheck import Oracle, add_quick_flag  # noqa: E402
 
 CONFIG = PlannerConfig(tolerance=0.03, max_pulses=300)
 TABLE = load_table(default_table_path())
@@ -95,36 +106,62 @@ def closed_loop(goal, obs, planner):
     return times, False
 
 
+def plan_cost_excess(error: float) -> float:
+    """The planner's cost [pulses] of a predicted error beyond the tolerance."""
+    return EXCESS_WEIGHT * max(error - CONFIG.tolerance, 0.0) / CONFIG.tolerance
+
+
 def figures(times):
     ms = sorted(t * 1e3 for t in times)
     return statistics.median(ms), ms[min(len(ms) - 1, int(0.99 * len(ms)))]
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_quick_flag(ap, 'the 0- and 5-obstacle scenarios, 20 warm first plans')
+    args = ap.parse_args()
+    oracle = Oracle('bench_gait_planner')
     goal = (0.1, 0.3)
     print(f'{"obstacles":>9} {"replans":>7} {"segment med/p99 [ms]":>22} '
           f'{"naive med/p99 [ms]":>20} {"speed-up":>8} reached')
     worst = 0.0
-    for n in (0, 1, 5, 20):
+    speedups = []
+    steps0 = Gaits(SPECS).steps(DisplacementModel(TABLE, SPECS))
+    for n in (0, 5) if args.quick else (0, 1, 5, 20):
         obs = obstacles(n)
+        first, best = plan_path((0.0, 0.0), goal, steps0, obs, CONFIG), naive_plan(
+            (0.0, 0.0), goal, steps0, obs)
+        ours = first.pulses + plan_cost_excess(first.error)
+        theirs = math.inf if best is None else sum(best[1]) + plan_cost_excess(
+            best[0][0] + CONFIG.tolerance)
+        oracle.check(f'{n} obstacles: first plan costs no more than the naive best',
+                     ours <= theirs + 1e-9,
+                     f'{first.pulses} pulses, error {first.error * 1e3:.1f} mm, cost {ours:.2f}; '
+                     + (f'naive {sum(best[1])} pulses, cost {theirs:.2f}' if best else
+                        'naive found none'))
         seg, reached = closed_loop(goal, obs, 'segment')
+        oracle.check(f'{n} obstacles: the session reached the goal', reached)
         naive, _ = closed_loop(goal, obs, 'naive')
         s_med, s_p99 = figures(seg)
         worst = max(worst, s_p99)
         n_med, n_p99 = figures(naive)
+        speedups.append(n_med / s_med)
         ratio = f'{n_med / s_med:7.0f}x'
         naive_txt = f'{n_med:9.3f} / {n_p99:8.3f}'
         print(f'{n:9d} {len(seg):7d} {s_med:11.3f} / {s_p99:8.3f} {naive_txt:>20} {ratio:>8} '
               f'{reached}')
     # warm single plan for reference: the first plan of the one-obstacle scenario
     steps = Gaits(SPECS).steps(DisplacementModel(TABLE, SPECS))
+    warm = 20 if args.quick else 200
     t0 = time.perf_counter()
-    for _ in range(200):
+    for _ in range(warm):
         plan_path((0.0, 0.0), goal, steps, obstacles(1), CONFIG)
-    first = (time.perf_counter() - t0) / 200 * 1e3
+    first = (time.perf_counter() - t0) / warm * 1e3
     print(f'first plan, 1 obstacle: {first:.3f} ms')
     print(f'target < 10 ms per replan: worst p99 {worst:.3f} ms -> '
-          f'{"OK" if worst < 10.0 else "MISSED"}')
+          f'{"OK" if worst < 10.0 else "MISSED"} (timing: informative)')
+    oracle.ratio('median replan speed-up over naive (smallest scenario)', min(speedups))
+    oracle.finish()
 
 
 if __name__ == '__main__':

@@ -19,7 +19,9 @@ printed with it).
 Run: ``python bench/bench_study_scale.py`` (2,000 points, 3 rounds, a few minutes on a shared
 2-core machine);
 ``--full`` runs the 10^5-point study the issue names (20 x 50 x 100; ~10 min per executor on
-a shared 2-core machine).
+a shared 2-core machine). ``--quick`` (the CI check): a 60-point study (chunks of 16), one
+round. Oracle (bench/benchcheck.py): local == LocalCluster bit for bit, the baseline within
+0.1 mm of apex_dy.
 """
 from __future__ import annotations
 
@@ -40,6 +42,9 @@ from trident_sim.studies import engine, sweep
 from trident_sim.studies.engine import DaskExecutor, LocalExecutor, run_study
 from trident_sim.studies.space import DEG, range_axis
 
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from benchcheck import Oracle, add_quick_flag  # noqa: E402
+
 RTOL, ATOL = 1e-6, 1e-9
 OMEGA_E = 900 * DEG
 
@@ -53,6 +58,13 @@ def study_axes(full: bool) -> list[engine.Axis]:
     return [range_axis('gamma_max', 15.0, 90.0, 75.0 / 9, 'gamma'),
             range_axis('omega_c', 175.0, 3500.0, 175.0, 'omega'),
             range_axis('L', 0.10, 0.28, 0.02, 'L')]
+
+
+def quick_axes() -> list[engine.Axis]:
+    """gamma_max x omega_C x L: 3 x 10 x 2 = 60 points (--quick)."""
+    return [range_axis('gamma_max', 30.0, 90.0, 30.0, 'gamma'),
+            range_axis('omega_c', 350.0, 3500.0, 350.0, 'omega'),
+            range_axis('L', 0.10, 0.28, 0.18, 'L')]
 
 
 def _noop(x: int) -> int:
@@ -102,11 +114,15 @@ def main() -> int:
     ap.add_argument('--full', action='store_true', help='the 10^5-point study')
     ap.add_argument('--chunk-size', type=int, default=sweep.CHUNK_SIZE)
     ap.add_argument('--rounds', type=int, default=3, help='interleaved repeats (default 3)')
+    add_quick_flag(ap, 'a 60-point study in chunks of 16, one round')
     args = ap.parse_args()
+    if args.quick:
+        args.rounds, args.chunk_size = 1, 16
+    oracle = Oracle('bench_study_scale')
     cores = os.cpu_count() or 1
     study = sweep.make_study({'75:1': engine.robot_fields(RobotParams())}, '75:1',
-                             study_axes(args.full), omega_e=OMEGA_E, rtol=RTOL, atol=ATOL,
-                             chunk_size=args.chunk_size)
+                             quick_axes() if args.quick else study_axes(args.full),
+                             omega_e=OMEGA_E, rtol=RTOL, atol=ATOL, chunk_size=args.chunk_size)
     print(f'== study: {sweep.describe(study)}; {cores} cores, {args.rounds} rounds '
           f'interleaved (the machine is shared), medians')
     # The LocalCluster lives only for its own run, so that its processes and the client's
@@ -174,7 +190,10 @@ def main() -> int:
           'chunks of the same size; the Dask overhead per chunk measured here (a); the '
           'scheduler dispatching far faster than 64 / chunk time (it did '
           f'{1 / rt_dask:.0f} empty tasks/s here); one client writing all parts')
-    return 0 if same else 1
+    oracle.check('local == LocalCluster bit for bit', same)
+    oracle.within('baseline max |d apex_dy|', round(diff * 1e3, 6), 0.1, 'mm')
+    oracle.finish()
+    return 0
 
 
 if __name__ == '__main__':
