@@ -1,6 +1,6 @@
 """The "another backend" check: discovery of a running backend, and bringup start to ready.
 
-Run: python bench/bench_backend_check.py [--probes 15] [--starts 3]
+Run: python bench/bench_backend_check.py [--probes 15] [--starts 3] [--quick]
 
 1. Discovery: a sim_node runs in a namespace; each of ``--probes`` fresh processes creates a
    probe node and times, from its rclpy.init, until it sees that node's ``trident/enable``
@@ -13,10 +13,15 @@ Run: python bench/bench_backend_check.py [--probes 15] [--starts 3]
    run from the same library pieces.
 
 Own ROS domain per run (ROS_DOMAIN_ID from the pid), localhost discovery, as the tests.
+
+Oracle (benchcheck.py): every probe discovers the running backend (within its 20 s), and every
+start of either sequence reaches ``bringup: running``. The times and their ratio are
+informative.
 """
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import pathlib
 import signal
@@ -24,6 +29,9 @@ import statistics
 import subprocess
 import sys
 import time
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from benchcheck import Oracle, add_quick_flag  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 NS = f'/bench_check_{os.getpid()}'
@@ -37,7 +45,7 @@ rclpy.init(context=ctx)
 node = rclpy.create_node('bench_probe', context=ctx)
 while not node.count_services({NS + '/trident/enable'!r}) and time.monotonic() - t0 < 20:
     time.sleep(0.005)
-print(time.monotonic() - t0)
+print(time.monotonic() - t0 if node.count_services({NS + '/trident/enable'!r}) else 'nan')
 """
 OLD_BRINGUP = f"""
 import signal
@@ -122,10 +130,17 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     p.add_argument('--probes', type=int, default=15)
     p.add_argument('--starts', type=int, default=3)
+    add_quick_flag(p, '3 probes, 1 start of each sequence')
     ns = p.parse_args()
+    if ns.quick:
+        ns.probes, ns.starts = 3, 1
+    oracle = Oracle('bench_backend_check')
     os.environ['ROS_DOMAIN_ID'] = str(150 + os.getpid() % 80)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    found = sorted(discovery(ns.probes))
+    probed = discovery(ns.probes)
+    found = sorted(t for t in probed if not math.isnan(t)) or [math.nan]
+    oracle.at_least('every probe discovered the backend', len(probed) - sum(map(math.isnan,
+                    probed)), ns.probes, 'probes')
     print(f'discovery of a running backend by a fresh probe (from rclpy.init), {len(found)} '
           f'probes: median {statistics.median(found):.2f} s, max {found[-1]:.2f} s, over 1 s: '
           f'{sum(t > 1.0 for t in found)}')
@@ -140,6 +155,10 @@ def main() -> int:
     print(median_line('bringup start to ready, check beside the start-up', new))
     print(f'new / former = {statistics.median(new) / statistics.median(old):.2f}; load average '
           f'{os.getloadavg()[0]:.1f}')
+    for label, times in (('former sequence', old), ('check beside the start-up', new)):
+        oracle.at_least(f'every start reached "bringup: running" ({label})',
+                        sum(not math.isnan(t) for t in times), ns.starts, 'starts')
+    oracle.finish()
     return 0
 
 

@@ -20,7 +20,11 @@ the latency from just *before* the write (an upper bound, which charges a write 
 midway). CLOCK_MONOTONIC is shared by all processes. CPU is the reader process's user+system
 time over the window. Targets (issue 15): 0 lost frames, p99 < 5 ms, driver CPU < 25 % of a core.
 
+Oracle (benchcheck.py): the driver loses no frame of its window (and the window is not empty).
+Latency and CPU are timing figures: printed against their targets, they never fail a run.
+
     python bench/bench_driver_telemetry.py [--seconds 60] [--rate 1000] [--read-interval 0]
+    python bench/bench_driver_telemetry.py --quick   # window 10 s, baseline and floor 3 s
 """
 from __future__ import annotations
 
@@ -41,6 +45,9 @@ import time
 import tty
 
 import psutil
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from benchcheck import Oracle, add_quick_flag  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 POSITION0 = 52  # byte offset of JointState.position[0] (4-byte CDR header + 48), 2 joints
@@ -524,7 +531,11 @@ def main() -> int:
     parser.add_argument('--read-interval', type=float, default=None,
                         help="the driver's read_interval [s] (default: its default; 0 reads "
                         'each frame as it arrives)')
+    add_quick_flag(parser, 'window 10 s, baseline and publish floor 3 s')
     args = parser.parse_args()
+    if args.quick:
+        args.seconds, args.baseline_seconds = 10.0, 3.0
+    oracle = Oracle('bench_driver_telemetry')
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randrange(101, 200)))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     short = min(args.baseline_seconds, args.seconds)
@@ -554,7 +565,11 @@ def main() -> int:
         print(f'driver/{name}: p50 x{drv["p50"] / ref["p50"]:.1f}, '
               f'p99 x{drv["p99"] / ref["p99"]:.1f}, CPU x{drv["cpu"] / max(ref["cpu"], 1e-9):.1f}')
     ok = drv['lost'] == 0 and drv['p99'] < 5.0 and drv['cpu'] < 25.0
-    print(f'targets (0 lost, p99 < 5 ms, CPU < 25 %): {"met" if ok else "NOT met"}')
+    print(f'targets (0 lost, p99 < 5 ms, CPU < 25 %): {"met" if ok else "NOT met"} (p99 and '
+          'CPU are informative)')
+    oracle.at_least('the driver window holds frames', drv['frames'], 1, 'frames')
+    oracle.within('driver lost frames', drv['lost'], 0, f'of {drv["frames"]}')
+    oracle.finish()
     return 0
 
 

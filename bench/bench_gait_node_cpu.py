@@ -9,11 +9,16 @@
 
 CPU is user+system time per wall second.
 
-    python bench/bench_gait_node_cpu.py [--seconds 10] [--rounds 3]
+Oracle (benchcheck.py): every node stays up through the window, each gait node is fed (it
+uses CPU), and on every executor the awaited future wakes the coroutine. The CPU figures and
+their ratios are informative.
+
+    python bench/bench_gait_node_cpu.py [--seconds 10] [--rounds 3] [--quick]
 """
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import pathlib
 import signal
@@ -23,6 +28,9 @@ import sys
 import time
 
 import psutil
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from benchcheck import Oracle, add_quick_flag  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXECUTORS = ('single', 'multithreaded', 'events')
@@ -83,7 +91,11 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--seconds', type=float, default=10.0)
     ap.add_argument('--rounds', type=int, default=3)
+    add_quick_flag(ap, '1 round of 3 s')
     opts = ap.parse_args()
+    if opts.quick:
+        opts.seconds, opts.rounds = 3.0, 1
+    oracle = Oracle('bench_gait_node_cpu')
     env = {**os.environ, 'ROS_DOMAIN_ID': os.environ.get('BENCH_DOMAIN_ID', '97'),
            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
     quiet = {'stdout': subprocess.DEVNULL, 'stderr': subprocess.DEVNULL, 'env': env}
@@ -106,9 +118,12 @@ def main() -> int:
             for name, p in ps.items():
                 share[name].append((cpu_seconds(p) - before[name]) / wall)
             feed_share.append((sum(cpu_seconds(p) for p in feed_ps) - feed_before) / wall)
-        if any(p.poll() is not None for p in [*feeds, *gaits.values()]):
-            print('a node exited during the run', file=sys.stderr)
-            return 1
+        exited = [name for name, p in (('sim_node', feeds[0]), ('mocap_node', feeds[1]),
+                                       *((f'gait_node ({n})', p) for n, p in gaits.items()))
+                  if p.poll() is not None]
+        if not oracle.check('every node up through the window', not exited,
+                            f'exited: {", ".join(exited)}' if exited else 'all 5'):
+            oracle.finish()
     finally:
         for p in [*gaits.values(), *feeds]:
             p.send_signal(signal.SIGINT)
@@ -124,6 +139,9 @@ def main() -> int:
     for name in EXECUTORS:
         print(f'  {name:14s} {idle[name]:6.1%} of a core   ({idle[name] / idle["single"]:.2f}x '
               'the shipped SingleThreadedExecutor)')
+    idle_ones = [name for name in EXECUTORS if idle[name] <= 0.0]
+    oracle.check('every gait node is fed (uses CPU)', not idle_ones,
+                 f'no CPU: {", ".join(idle_ones)}' if idle_ones else 'all 3')
     print('2. a coroutine awaiting a future for 2 s (the Steer action during a goal), median of '
           f'{opts.rounds}')
     for name in EXECUTORS:
@@ -134,6 +152,10 @@ def main() -> int:
         wake = statistics.median(float(r[1]) for r in runs)
         print(f'  {name:14s} {cpu:6.1%} of a core while waiting, woken {wake * 1e3:.2f} ms '
               'after the future completed')
+        woke = sum(not math.isnan(float(r[1])) for r in runs)
+        oracle.at_least(f'{name}: the awaited future woke the coroutine', woke, len(runs),
+                        'runs')
+    oracle.finish()
     return 0
 
 

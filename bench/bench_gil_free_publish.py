@@ -9,13 +9,19 @@ stands in for a write that waits. Baseline: the watcher's rate while the main th
 (the GIL free the whole time). Also the per-message cost of both paths for the driver's own
 JointState (the 1 kHz path), so the change is seen not to cost CPU.
 
-    python bench/bench_gil_free_publish.py [--mb 20] [--rounds 7] [--small 20000]
+Oracle (benchcheck.py): a subscriber receives the same JointState from both paths, and the
+watcher runs more during a GilFreePublisher publish than during an rclpy one (the ratio fails
+only below 1x). The per-message costs are informative.
+
+    python bench/bench_gil_free_publish.py [--mb 20] [--rounds 7] [--small 20000] [--quick]
 """
 from __future__ import annotations
 
 import argparse
 import os
+import pathlib
 import statistics
+import sys
 import threading
 import time
 
@@ -26,6 +32,9 @@ from std_msgs.msg import UInt8MultiArray
 
 from trident_common_ros import qos
 from trident_common_ros.gil_free import GilFreePublisher
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from benchcheck import Oracle, add_quick_flag  # noqa: E402
 
 
 class Watcher:
@@ -61,7 +70,11 @@ def main() -> None:
     parser.add_argument('--mb', type=float, default=20.0, help='large message size [MB]')
     parser.add_argument('--rounds', type=int, default=7)
     parser.add_argument('--small', type=int, default=20000, help='JointStates per cost run')
+    add_quick_flag(parser, '3 rounds, 2000 JointStates per cost run')
     args = parser.parse_args()
+    if args.quick:
+        args.rounds, args.small = 3, 2000
+    oracle = Oracle('bench_gil_free_publish')
     os.environ.setdefault('ROS_DOMAIN_ID', '97')
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     rclpy.init()
@@ -79,8 +92,9 @@ def main() -> None:
                 rows[name].append(watcher.rate_during(action))
     base = statistics.median(r for r, _ in rows['baseline (sleep)'])
     print(f'watcher thread while a {args.mb:g} MB message is published (median of {args.rounds}):')
+    rates = {}
     for name, values in rows.items():
-        rate = statistics.median(r for r, _ in values)
+        rate = rates[name] = statistics.median(r for r, _ in values)
         took = statistics.median(d for _, d in values)
         print(f'  {name:18s} {rate:8.1f} iterations/ms  ({rate / base:5.2f} x baseline), '
               f'call {took:6.1f} ms')
@@ -97,14 +111,43 @@ def main() -> None:
             for _ in range(args.small):
                 publish(cdr)
             costs[name].append((time.perf_counter() - t0) / args.small * 1e6)
+    oracle.ratio('watcher during GilFreePublisher / during rclpy publish',
+                 rates['GilFreePublisher'] / max(rates['rclpy publish'], 1e-9))
     ref = statistics.median(costs['rclpy publish(bytes)'])
     print(f'one pre-serialised JointState, no subscriber (median of {args.rounds} x '
           f'{args.small}):')
     for name, values in costs.items():
         us = statistics.median(values)
         print(f'  {name:22s} {us:6.2f} us  ({us / ref:4.2f} x rclpy)')
+    delivered = deliveries(node, joint, joint_free, cdr)
+    oracle.check('a subscriber gets the same JointState from both paths',
+                 delivered == [cdr, cdr], f'{len(delivered)} of 2 delivered'
+                 + ('' if all(d == cdr for d in delivered) else ', bytes differ'))
     node.destroy_node()
     rclpy.shutdown()
+    oracle.finish()
+
+
+def deliveries(node, joint, joint_free, cdr: bytes) -> list[bytes]:
+    """Publish ``cdr`` once by rclpy and once by GilFreePublisher; return what arrived."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    got: list[bytes] = []
+    node.create_subscription(JointState, 'bench/joint_states', got.append, qos.TELEMETRY,
+                             raw=True)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    deadline = time.monotonic() + 10.0
+    while joint.get_subscription_count() == 0 and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    for publish in (joint.publish, joint_free.publish_cdr):
+        n = len(got)
+        publish(cdr)
+        deadline = time.monotonic() + 5.0
+        while len(got) == n and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+    executor.remove_node(node)
+    return got
 
 
 if __name__ == '__main__':

@@ -1,12 +1,17 @@
 """Recorder throughput: sustained JointState msg/s with zero drops, and CPU.
 
-Run: python bench/bench_record.py [--rates 10000 20000 30000] [--duration 3]
+Run: python bench/bench_record.py [--rates 10000 20000 30000] [--duration 3] [--quick]
 
 A publisher process sends JointState-sized messages (2 joints, 116 bytes CDR) at each rate over
 DDS. The measured system is the real ``record`` executable (raw subscriptions, writer thread,
 MCAP bag); the recorded count comes from the bag's metadata. Baselines in the same run: the same
 load received by a plain deserialising rclpy subscriber (one executor callback per message,
 nothing written), and the bag writer alone in-process (no DDS).
+
+Oracle (benchcheck.py): the target, zero drops at every rate up to 20,000 msg/s (the bag holds
+every message sent, by its sequence number), and the writer alone faster than that. The
+rates above the target, the rate the publisher reaches and the baseline's drops are
+informative. ``--quick``: 20,000 msg/s for 1 s, the writer alone once.
 """
 from __future__ import annotations
 
@@ -26,7 +31,11 @@ import time
 import psutil
 import yaml
 
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from benchcheck import Oracle, add_quick_flag  # noqa: E402
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+TARGET = 20_000  # [msg/s] the recorder's target: sustained with zero drops
 RECORD = ROOT / 'install/trident_bringup/lib/trident_bringup/record'
 # a topic of this run only, so no other process on the machine can add to the counts
 TOPIC = os.environ.setdefault('BENCH_RECORD_TOPIC', f'/bench_record_{os.getpid()}/joint_states')
@@ -162,6 +171,7 @@ def main() -> None:
     parser.add_argument('--duration', type=float, default=3.0)
     parser.add_argument('--publisher', nargs=2, type=float, help=argparse.SUPPRESS)
     parser.add_argument('--baseline-sub', action='store_true', help=argparse.SUPPRESS)
+    add_quick_flag(parser, f'{TARGET} msg/s for 1 s, the writer alone once')
     args = parser.parse_args()
     if args.publisher:
         publisher(*args.publisher)
@@ -169,9 +179,14 @@ def main() -> None:
     if args.baseline_sub:
         baseline_subscriber(args.duration)
         return
+    if args.quick:
+        args.rates, args.duration = [TARGET], 1.0
+    oracle = Oracle('bench_record')
     print(f'bench_record: JointState (116 B CDR) over DDS, {args.duration:g} s per rate, '
           f'{psutil.cpu_count()} cores')
-    rates = [writer_alone() for _ in range(3)]
+    rates = [writer_alone() for _ in range(1 if args.quick else 3)]
+    oracle.at_least('bag writer alone faster than the target', round(statistics.median(rates)),
+                    TARGET, 'msg/s')
     print(f'bag writer alone (no DDS): median {statistics.median(rates):,.0f} msg/s')
     print(f'{"sent msg/s":>10} | {"recorder: drops":>15} {"CPU %":>6} | '
           f'{"baseline: drops":>15} {"got msg/s":>9} {"CPU %":>6}')
@@ -191,10 +206,14 @@ def main() -> None:
         best_base = max(best_base, rb / elb)
         print(f'{s / el:>10,.0f} | {s - r:>15} {cpu:>6.0f} | {sb - rb:>15} {rb / elb:>9,.0f} '
               f'{cpub:>6.0f}')
+        if rate <= TARGET:  # the rate reached is timing (the publisher's CPU): informative
+            oracle.within(f'recorder drops, {rate:,.0f} msg/s asked, {s / el:,.0f} reached',
+                          s - r, 0, f'of {s}')
     print(f'recorder: {best_rec:,.0f} msg/s sustained with zero drops; baseline deserialising '
           f'subscriber: at most {best_base:,.0f} msg/s delivered'
           + (f' (ratio {best_rec / best_base:.1f}x)' if best_base else ''))
     print(f'target >= 20,000 msg/s with zero drops: {"met" if best_rec >= 19_500 else "NOT met"}')
+    oracle.finish()
 
 
 if __name__ == '__main__':
