@@ -9,6 +9,10 @@ the baseline the others are compared with (time ratio).
 
     python bench/bench_steer_robustness.py            # all conditions, 10 runs each
     python bench/bench_steer_robustness.py --runs 3 --only quiet hogs
+    python bench/bench_steer_robustness.py --quick    # quiet and mocap stall, one goal each
+
+Oracle (bench/benchcheck.py): every run reached its goal. Times and their ratios are
+informative.
 """
 from __future__ import annotations
 
@@ -27,7 +31,11 @@ import sys
 import threading
 import time
 
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from benchcheck import Oracle, add_quick_flag  # noqa: E402
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+QUICK = ('quiet', 'mocapstall')  # the baseline, and the condition of the last regression
 
 DEMO_GOAL = ((0.0, 0.40), [(-0.06, 0.12, 0.06, 0.22)])  # [m] relative to the head
 SIDE_GOAL = ((0.15, 0.25), [])
@@ -113,8 +121,13 @@ def hogs(n: int) -> list[subprocess.Popen]:
     return [subprocess.Popen(['yes'], stdout=subprocess.DEVNULL) for _ in range(n)]
 
 
-def run_condition(cond: Condition, runs: int, log_root: pathlib.Path) -> tuple[list[Run], int]:
-    """Bring the sim up under ``cond``, steer ``runs`` goals; return the runs and the stalls."""
+def run_condition(cond: Condition, runs: int, log_root: pathlib.Path, first: int = 0
+                  ) -> tuple[list[Run], int]:
+    """Bring the sim up under ``cond``, steer ``runs`` goals; return the runs and the stalls.
+
+    Goals alternate between the demo's and the side goal, from the demo's (``first`` 0) or the
+    side goal (1).
+    """
     from trident_bringup.description import Backend, BringupOptions, describe
     from trident_bringup.launcher import Bringup
     from trident_bringup.motors import set_motors
@@ -152,7 +165,7 @@ def run_condition(cond: Condition, runs: int, log_root: pathlib.Path) -> tuple[l
                 GaitPulse, names.GAIT_PULSE, lambda _m: staller.pulses.put(time.monotonic()),
                 qos.COMMAND)
             staller.start()
-        for i in range(runs):
+        for i in range(first, first + runs):
             (gx, gy), obstacles = DEMO_GOAL if i % 2 == 0 else SIDE_GOAL
             hx, hy = commander.head(5.0)
             ok = commander.steer_to(hx + gx, hy + gy, tolerance=TOLERANCE,
@@ -168,7 +181,7 @@ def run_condition(cond: Condition, runs: int, log_root: pathlib.Path) -> tuple[l
                 results.append(Run(res.reached, res.pulses, res.error, res.elapsed,
                                    res.message))
             r = results[-1]
-            print(f'  {cond.key} run {i + 1}: {"ok  " if r.reached else "FAIL"} '
+            print(f'  {cond.key} run {i + 1 - first}: {"ok  " if r.reached else "FAIL"} '
                   f'{r.pulses:3d} pulses, error {r.error * 1000:5.1f} mm, {r.elapsed:5.1f} s'
                   + ('' if r.reached else f' - {r.message}'), flush=True)
     finally:
@@ -211,25 +224,33 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help='conditions to run: ' + ', '.join(c.key for c in CONDITIONS))
     p.add_argument('--logs', type=pathlib.Path, default=ROOT / 'out' / 'bench_steer',
                    help='where the nodes log')
+    add_quick_flag(p, f'conditions {", ".join(QUICK)}, one goal each (the side goal)')
     ns = p.parse_args(argv)
+    if ns.quick:
+        ns.runs, ns.only = 1, list(QUICK)
     unknown = set(ns.only or ()) - {c.key for c in CONDITIONS}
     if unknown:
         p.error(f'unknown condition(s): {", ".join(sorted(unknown))}')
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random().randrange(101, 200)))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     rows = []
+    oracle = Oracle('bench_steer_robustness')
     for cond in CONDITIONS:
         if ns.only is not None and cond.key not in ns.only:
             continue
         print(f'== {cond.label}', flush=True)
         t0 = time.monotonic()
-        runs, stalls = run_condition(cond, ns.runs, ns.logs)
+        runs, stalls = run_condition(cond, ns.runs, ns.logs, first=1 if ns.quick else 0)
         rows.append((cond, runs, stalls))
         print(f'   ({time.monotonic() - t0:.0f} s wall, load {os.getloadavg()[0]:.1f})',
               flush=True)
     print()
     print(table(rows))
-    return 0 if all(r.reached for _, runs, _ in rows for r in runs) else 1
+    for cond, runs, _ in rows:
+        oracle.at_least(f'{cond.key}: every run reached its goal',
+                        sum(r.reached for r in runs), len(runs), f'of {len(runs)} runs')
+    oracle.finish()
+    return 0
 
 
 if __name__ == '__main__':
