@@ -9,7 +9,7 @@ the baseline the others are compared with (time ratio).
 
     python bench/bench_steer_robustness.py            # all conditions, 10 runs each
     python bench/bench_steer_robustness.py --runs 3 --only quiet hogs
-    python bench/bench_steer_robustness.py --quick    # quiet and mocap stall, one goal each
+    python bench/bench_steer_robustness.py --quick    # quiet and mocap stall, the side goal
 
 Oracle (bench/benchcheck.py): every run reached its goal. Times and their ratios are
 informative.
