@@ -2,7 +2,7 @@
 SHELL := /bin/bash
 ENV := source env/activate.sh
 
-.PHONY: setup demo test test-fast lint bench clean
+.PHONY: setup demo test test-fast lint bench bench-check clean
 setup:
 	@bash env/setup.sh
 
@@ -24,6 +24,23 @@ lint: setup
 
 bench: setup
 	@$(ENV) && for b in bench/bench_*.py; do echo "== $$b"; python $$b || exit 1; done
+
+# Every bench/bench_*.py (new ones too) in its --quick mode, each checking its oracle
+# (bench/benchcheck.py); all run, then one summary line; fails if any failed or hung.
+# SIGINT at the timeout lets a benchmark stop the nodes it started.
+BENCH_TIMEOUT ?= 240
+BENCHES ?= $(sort $(wildcard bench/bench_*.py))
+bench-check: setup
+	@$(ENV) && start=$$(date +%s) && n=0 && failed=() && \
+	for b in $(BENCHES); do \
+	  n=$$((n + 1)); echo "== $$b --quick"; \
+	  timeout -s INT -k 20 $(BENCH_TIMEOUT) python "$$b" --quick; rc=$$?; \
+	  if [ $$rc -ne 0 ]; then failed+=("$$(basename "$$b" .py) (exit $$rc)"); fi; \
+	done; \
+	summary="$${#failed[@]} failed"; \
+	if [ $${#failed[@]} -gt 0 ]; then summary+=": $$(IFS=,; echo "$${failed[*]}" | sed 's/,/, /g')"; fi; \
+	echo "bench-check: $$n benchmarks, $$summary; wall $$(( $$(date +%s) - start )) s"; \
+	[ $${#failed[@]} -eq 0 ]
 
 clean:
 	rm -rf build install log .venv
