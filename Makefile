@@ -33,8 +33,9 @@ BENCHES ?= $(sort $(wildcard bench/bench_*.py))
 bench-check: setup
 	@$(ENV) && start=$$(date +%s) && n=0 && failed=() && \
 	for b in $(BENCHES); do \
-	  n=$$((n + 1)); echo "== $$b --quick"; \
+	  n=$$((n + 1)); echo "== $$b --quick"; t0=$$(date +%s); \
 	  timeout -s INT -k 20 $(BENCH_TIMEOUT) python "$$b" --quick; rc=$$?; \
+	  echo "== $$b: exit $$rc, $$(( $$(date +%s) - t0 )) s wall"; \
 	  if [ $$rc -ne 0 ]; then failed+=("$$(basename "$$b" .py) (exit $$rc)"); fi; \
 	done; \
 	summary="$${#failed[@]} failed"; \
