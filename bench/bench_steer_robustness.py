@@ -9,7 +9,7 @@ the baseline the others are compared with (time ratio).
 
     python bench/bench_steer_robustness.py            # all conditions, 10 runs each
     python bench/bench_steer_robustness.py --runs 3 --only quiet hogs
-    python bench/bench_steer_robustness.py --quick    # quiet and mocap stall, the side goal
+    python bench/bench_steer_robustness.py --quick    # quiet and mocap stall, the demo goal
 
 Oracle (bench/benchcheck.py): every run reached its goal. Times and their ratios are
 informative.
@@ -121,13 +121,8 @@ def hogs(n: int) -> list[subprocess.Popen]:
     return [subprocess.Popen(['yes'], stdout=subprocess.DEVNULL) for _ in range(n)]
 
 
-def run_condition(cond: Condition, runs: int, log_root: pathlib.Path, first: int = 0
-                  ) -> tuple[list[Run], int]:
-    """Bring the sim up under ``cond``, steer ``runs`` goals; return the runs and the stalls.
-
-    Goals alternate between the demo's and the side goal, from the demo's (``first`` 0) or the
-    side goal (1).
-    """
+def run_condition(cond: Condition, runs: int, log_root: pathlib.Path) -> tuple[list[Run], int]:
+    """Bring the sim up under ``cond``, steer ``runs`` goals; return the runs and the stalls."""
     from trident_bringup.description import Backend, BringupOptions, describe
     from trident_bringup.launcher import Bringup
     from trident_bringup.motors import set_motors
@@ -165,7 +160,7 @@ def run_condition(cond: Condition, runs: int, log_root: pathlib.Path, first: int
                 GaitPulse, names.GAIT_PULSE, lambda _m: staller.pulses.put(time.monotonic()),
                 qos.COMMAND)
             staller.start()
-        for i in range(first, first + runs):
+        for i in range(runs):
             (gx, gy), obstacles = DEMO_GOAL if i % 2 == 0 else SIDE_GOAL
             hx, hy = commander.head(5.0)
             ok = commander.steer_to(hx + gx, hy + gy, tolerance=TOLERANCE,
@@ -181,7 +176,7 @@ def run_condition(cond: Condition, runs: int, log_root: pathlib.Path, first: int
                 results.append(Run(res.reached, res.pulses, res.error, res.elapsed,
                                    res.message))
             r = results[-1]
-            print(f'  {cond.key} run {i + 1 - first}: {"ok  " if r.reached else "FAIL"} '
+            print(f'  {cond.key} run {i + 1}: {"ok  " if r.reached else "FAIL"} '
                   f'{r.pulses:3d} pulses, error {r.error * 1000:5.1f} mm, {r.elapsed:5.1f} s'
                   + ('' if r.reached else f' - {r.message}'), flush=True)
     finally:
@@ -207,7 +202,7 @@ def table(rows: Sequence[tuple[Condition, list[Run], int]]) -> str:
     for cond, runs, stalls in rows:
         ok = [r for r in runs if r.reached]
         med_t = statistics.median(r.elapsed for r in ok) if ok else float('nan')
-        errors = [r.error * 1000 for r in runs if r.error == r.error]
+        errors = [r.error * 1000 for r in runs if r.error == r.error] or [float('nan')]
         lines.append(
             f'| {cond.label} | {len(ok)}/{len(runs)} | '
             f'{statistics.median(r.pulses for r in runs):.0f} | '
@@ -224,7 +219,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help='conditions to run: ' + ', '.join(c.key for c in CONDITIONS))
     p.add_argument('--logs', type=pathlib.Path, default=ROOT / 'out' / 'bench_steer',
                    help='where the nodes log')
-    add_quick_flag(p, f'conditions {", ".join(QUICK)}, one goal each (the side goal)')
+    add_quick_flag(p, f'conditions {", ".join(QUICK)}, the demo goal once each')
     ns = p.parse_args(argv)
     if ns.quick:
         ns.runs, ns.only = 1, list(QUICK)
@@ -240,7 +235,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             continue
         print(f'== {cond.label}', flush=True)
         t0 = time.monotonic()
-        runs, stalls = run_condition(cond, ns.runs, ns.logs, first=1 if ns.quick else 0)
+        runs, stalls = run_condition(cond, ns.runs, ns.logs)
         rows.append((cond, runs, stalls))
         print(f'   ({time.monotonic() - t0:.0f} s wall, load {os.getloadavg()[0]:.1f})',
               flush=True)

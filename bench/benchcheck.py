@@ -35,6 +35,9 @@ API (import it as the benchmarks do: ``sys.path.insert(0, <dir of this file>)`` 
   FAIL: <check> (<detail>); <check> (<detail>)`` -- always one line, the last of the run -- and
   exits 1 on a failure (returns on success). A benchmark with no recorded check fails: a
   benchmark that checks nothing is a defect.
+- A benchmark that dies of an uncaught exception after creating its ``Oracle`` prints the
+  traceback and then ``bench-check <name>: FAIL: crashed: <Type>: <message>`` (the oracle
+  installs a ``sys.excepthook``); the exit status stays 1.
 """
 from __future__ import annotations
 
@@ -43,6 +46,7 @@ import functools
 import os
 import sys
 import time
+import traceback
 
 YARDSTICK_STEPS = 10**7
 _TIMED_STEPS = 10**6
@@ -86,8 +90,17 @@ class Oracle:
     def __init__(self, name: str, *, print_machine: bool = True) -> None:
         self.name = name
         self.results: list[tuple[str, bool, str]] = []
+        sys.excepthook = self._crashed
         if print_machine:
             print(machine_line(), flush=True)
+
+    def _crashed(self, kind: type[BaseException], exc: BaseException, tb: object) -> None:
+        """Print the traceback, then the one-line verdict (the interpreter exits 1)."""
+        traceback.print_exception(kind, exc, tb)
+        sys.stderr.flush()
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ''
+        print(f'bench-check {self.name}: FAIL: crashed: {kind.__name__}'
+              + (f': {first}' if first else ''), flush=True)
 
     def check(self, name: str, ok: bool, detail: str = '') -> bool:
         """Record the check ``name`` (``ok`` is its outcome); print it; return ``ok``."""
