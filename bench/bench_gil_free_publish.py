@@ -18,6 +18,7 @@ only below 1x). The per-message costs are informative.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import pathlib
 import statistics
@@ -111,8 +112,9 @@ def main() -> None:
             for _ in range(args.small):
                 publish(cdr)
             costs[name].append((time.perf_counter() - t0) / args.small * 1e6)
+    held = rates['rclpy publish']  # 0 when rclpy held the GIL for the whole call
     oracle.ratio('watcher during GilFreePublisher / during rclpy publish',
-                 rates['GilFreePublisher'] / max(rates['rclpy publish'], 1e-9))
+                 rates['GilFreePublisher'] / held if held > 0 else math.inf)
     ref = statistics.median(costs['rclpy publish(bytes)'])
     print(f'one pre-serialised JointState, no subscriber (median of {args.rounds} x '
           f'{args.small}):')
