@@ -9,6 +9,10 @@ the baseline the others are compared with (time ratio).
 
     python bench/bench_steer_robustness.py            # all conditions, 10 runs each
     python bench/bench_steer_robustness.py --runs 3 --only quiet hogs
+    python bench/bench_steer_robustness.py --quick    # quiet and mocap stall, the demo goal
+
+Oracle (bench/benchcheck.py): every run reached its goal. Times and their ratios are
+informative.
 """
 from __future__ import annotations
 
@@ -27,7 +31,11 @@ import sys
 import threading
 import time
 
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from benchcheck import Oracle, add_quick_flag  # noqa: E402
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+QUICK = ('quiet', 'mocapstall')  # the baseline, and the condition of the last regression
 
 DEMO_GOAL = ((0.0, 0.40), [(-0.06, 0.12, 0.06, 0.22)])  # [m] relative to the head
 SIDE_GOAL = ((0.15, 0.25), [])
@@ -194,7 +202,7 @@ def table(rows: Sequence[tuple[Condition, list[Run], int]]) -> str:
     for cond, runs, stalls in rows:
         ok = [r for r in runs if r.reached]
         med_t = statistics.median(r.elapsed for r in ok) if ok else float('nan')
-        errors = [r.error * 1000 for r in runs if r.error == r.error]
+        errors = [r.error * 1000 for r in runs if r.error == r.error] or [float('nan')]
         lines.append(
             f'| {cond.label} | {len(ok)}/{len(runs)} | '
             f'{statistics.median(r.pulses for r in runs):.0f} | '
@@ -211,13 +219,17 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help='conditions to run: ' + ', '.join(c.key for c in CONDITIONS))
     p.add_argument('--logs', type=pathlib.Path, default=ROOT / 'out' / 'bench_steer',
                    help='where the nodes log')
+    add_quick_flag(p, f'conditions {", ".join(QUICK)}, the demo goal once each')
     ns = p.parse_args(argv)
+    if ns.quick:
+        ns.runs, ns.only = 1, list(QUICK)
     unknown = set(ns.only or ()) - {c.key for c in CONDITIONS}
     if unknown:
         p.error(f'unknown condition(s): {", ".join(sorted(unknown))}')
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random().randrange(101, 200)))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     rows = []
+    oracle = Oracle('bench_steer_robustness')
     for cond in CONDITIONS:
         if ns.only is not None and cond.key not in ns.only:
             continue
@@ -229,7 +241,11 @@ def main(argv: Sequence[str] | None = None) -> int:
               flush=True)
     print()
     print(table(rows))
-    return 0 if all(r.reached for _, runs, _ in rows for r in runs) else 1
+    for cond, runs, _ in rows:
+        oracle.at_least(f'{cond.key}: every run reached its goal',
+                        sum(r.reached for r in runs), len(runs), f'of {len(runs)} runs')
+    oracle.finish()
+    return 0
 
 
 if __name__ == '__main__':
