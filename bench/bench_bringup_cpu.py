@@ -68,6 +68,7 @@ class Condition:
     record: bool = False
     steer: bool = False
     kind: str = 'idle'  # idle | steer | demo: which total budget applies
+    telemetry_rate: float = 200.0  # [Hz] the backend's
 
 
 CONDITIONS = [
@@ -79,7 +80,8 @@ CONDITIONS = [
     Condition('steer-2', 'sim steering, rtf 2', rtf=2.0, steer=True, kind='steer'),
     Condition('record-2', 'sim steering and recording, rtf 2 (as make demo)', rtf=2.0,
               steer=True, record=True, kind='demo'),
-    Condition('emulator', 'emulator idle, driver_node at 1 kHz', backend='emulator'),
+    Condition('emulator', 'emulator idle, driver_node at 1 kHz', backend='emulator',
+              telemetry_rate=1000.0),
 ]
 QUICK = ('idle-1', 'steer-1')
 
@@ -220,8 +222,8 @@ def topic_rates(seconds: float) -> tuple[dict[str, float], dict[str, list[str]],
     """Return each topic's arrival rate [msg/s], each node's topics, and the telemetry rate.
 
     The arrival rates are what this probe received: under load a lower bound. The telemetry
-    rate [Hz of stamps] is counted from the stamps of ``/joint_states`` (reliable, deep): it
-    holds whatever the probe's own delays.
+    rate [Hz of stamps] is the median spacing of ``/joint_states``' stamps: it holds whatever
+    the probe's own delays and losses.
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -267,8 +269,9 @@ def topic_rates(seconds: float) -> tuple[dict[str, float], dict[str, list[str]],
                 continue
             topics = [t for t, _ in node.get_subscriber_names_and_types_by_node(name, ns)]
             subs[name] = topics
-        span = max(stamps) - min(stamps) if len(stamps) > 1 else 0.0
-        telemetry = (len(stamps) - 1) / span if span > 0 else 0.0
+        # the median spacing of the stamps: a sample the starved probe lost does not count
+        gaps = [b - a for a, b in zip(stamps, stamps[1:], strict=False) if b > a]
+        telemetry = 1.0 / statistics.median(gaps) if gaps else 0.0
         return {t: c / elapsed for t, c in counts.items()}, subs, telemetry
     finally:
         node.destroy_node()
@@ -279,7 +282,7 @@ def run_condition(cond: Condition, window: float) -> Result:
     """Start the bringup of ``cond``, measure it, stop it."""
     e = env()
     args = ['ros2', 'run', 'trident_bringup', 'bringup', '--backend', cond.backend,
-            '--real-time-factor', str(cond.rtf)]
+            '--real-time-factor', str(cond.rtf), '--telemetry-rate', str(cond.telemetry_rate)]
     if cond.record:
         bag = ROOT / 'out' / 'bench_cpu' / f'{cond.key}-{int(time.time())}'
         bag.parent.mkdir(parents=True, exist_ok=True)
@@ -386,7 +389,7 @@ def check(oracle: Oracle, res: Result) -> None:
     oracle.check(f'{c.key} up', not res.problems, '; '.join(res.problems) or
                  'every process ran the whole window')
     rates = {t.lstrip('/'): r for t, r in res.rates.items()}
-    want = 200.0 if c.backend == 'sim' else 1000.0
+    want = c.telemetry_rate
     oracle.check(f'{c.key} telemetry rate', abs(res.telemetry - want) <= 0.05 * want,
                  f'/joint_states {res.telemetry:.0f} Hz by its stamps (contract: {want:.0f})')
     batch = rates.get('trident/telemetry_batch', 0.0)
