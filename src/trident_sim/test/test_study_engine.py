@@ -137,7 +137,8 @@ def test_resume_after_a_kill_computes_only_the_missing_chunks(reference, tmp_pat
 
 def test_resume_cli_reports_the_chunks_it_computed(tmp_path, capsys):
     out = tmp_path / 'study'
-    assert sweep.main([*VARY, '--out', str(out), '--no-plots', '--quiet']) == 0
+    assert sweep.main([*VARY, '--chunk-size', '4', '--out', str(out), '--no-plots',
+                       '--quiet']) == 0
     first = (out / engine.RESULTS / 'part-000001.parquet')
     first.unlink()
     assert sweep.main(['--resume', str(out), '--no-plots', '--quiet']) == 0
@@ -163,7 +164,7 @@ def test_parquet_metadata_round_trips_the_study(tmp_path):
 
 def test_resuming_another_study_is_refused(tmp_path):
     run_study(small_study(), tmp_path, LocalExecutor(1))
-    with pytest.raises(engine.StudyError, match='another study'):
+    with pytest.raises(engine.StudyError, match='another study: chunk_size: stored 2, flags 3'):
         run_study(small_study(chunk_size=3), tmp_path, LocalExecutor(1), resume=True)
 
 

@@ -3,13 +3,22 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 import math
 import pathlib
 import sys
 import time
 
 from trident_sim.params import MOTOR_PRESETS, RobotParams, load_params
-from trident_sim.studies.engine import Study, StudyError, robot_fields, stored_study
+from trident_sim.studies import engine
+from trident_sim.studies.engine import (
+    WORKER_TIMEOUT,
+    RunReport,
+    Study,
+    StudyError,
+    check_resumable,
+    robot_fields,
+)
 from trident_sim.studies.space import DEG  # noqa: F401 (re-exported for the studies)
 
 
@@ -43,18 +52,53 @@ def degree_range(lo: float, hi: float, step: float) -> list[float]:
     return [lo + k * step for k in range(n)]
 
 
+def positive_int(text: str) -> int:
+    """Parse an integer >= 1 (an argparse type)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'{value}: must be >= 1')
+    return value
+
+
+def positive_float(text: str) -> float:
+    """Parse a finite number > 0 (an argparse type)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f'{text}: must be > 0')
+    return value
+
+
+# Flags of the engine and of the output, not of the study: --resume may repeat or change them.
+RUN_FLAGS = frozenset({'workers', 'cluster', 'resume', 'quiet', 'yes', 'overwrite',
+                       'worker_timeout', 'out', 'csv', 'no_plots', 'plot', 'plot_at'})
+
+
 def add_engine_flags(parser: argparse.ArgumentParser, chunk_size: int) -> None:
-    """Add the study-engine flags: --workers, --cluster, --chunk-size, --resume, --quiet."""
-    parser.add_argument('--workers', type=int, default=None,
+    """Add the study-engine flags: --workers, --cluster, --chunk-size, --resume, --yes, ..."""
+    parser.add_argument('--workers', type=positive_int, default=None,
                         help='local processes (default: all cores)')
     parser.add_argument('--cluster', default=None, metavar='ADDRESS',
                         help='run the chunks on Dask: tcp://HOST:8786 (a running scheduler) '
                              'or local:N (a LocalCluster of N worker processes)')
-    parser.add_argument('--chunk-size', type=int, default=chunk_size,
-                        help=f'points per chunk, one batched call each (default {chunk_size})')
+    parser.add_argument('--worker-timeout', type=positive_float, default=WORKER_TIMEOUT,
+                        metavar='S', help='wait this long for the first worker of a Dask '
+                                          f'scheduler (default {WORKER_TIMEOUT:g} s)')
+    parser.add_argument('--chunk-size', type=positive_int, default=None,
+                        help=f'points per chunk, one batched call each (default: up to '
+                             f'{chunk_size}, fewer so that every worker gets 2 chunks)')
     parser.add_argument('--resume', default=None, metavar='DIR',
-                        help='finish the study stored in DIR (its own description is used; '
-                             'only the missing chunks are computed)')
+                        help='finish the study stored in DIR (give no study flags: its own '
+                             'description is used; only the missing chunks are computed)')
+    parser.add_argument('--overwrite', action='store_true',
+                        help='replace the study in a non-empty --out (its files are removed)')
+    parser.add_argument('--yes', action='store_true',
+                        help='run a study over the size, time or memory limits anyway')
     parser.add_argument('--quiet', action='store_true', help='no progress bar')
 
 
@@ -86,17 +130,84 @@ def robots_for(args: argparse.Namespace, motors: Sequence[str],
             for motor in motors}
 
 
+def explicit_flags(args: argparse.Namespace, parser: argparse.ArgumentParser) -> list[str]:
+    """Return the study flags given with a value other than their default (as --flag-name)."""
+    return ['--' + k.replace('_', '-') for k, v in vars(args).items()
+            if k not in RUN_FLAGS and v != parser.get_default(k)]
+
+
 def study_for(args: argparse.Namespace, kind: str,
-              build: Callable[[argparse.Namespace], Study]) -> tuple[pathlib.Path, Study]:
+              build: Callable[[argparse.Namespace], Study],
+              parser: argparse.ArgumentParser | None = None) -> tuple[pathlib.Path, Study]:
     """Return (output directory, study): the one stored in ``--resume DIR``, or a new one.
 
-    :raises StudyError: if DIR holds no study or one of another kind.
+    ``--resume DIR`` alone finishes the stored study. With study flags too, the study they
+    describe must be the stored one (it is refused, the difference named, otherwise); an
+    ``--out`` other than DIR is refused.
+
+    :raises StudyError: if DIR holds no study, one of another kind or model version, or one
+        that the flags contradict.
     """
     if not args.resume:
         return pathlib.Path(args.out), build(args)
     out = pathlib.Path(args.resume)
-    study = stored_study(out)
+    if parser is not None and args.out != parser.get_default('out') and \
+            pathlib.Path(args.out).resolve() != out.resolve():
+        raise StudyError(f'--resume {out} with --out {args.out}: a study is finished in its '
+                         f'own directory (drop --out)')
+    study = check_resumable(out)
     if study.kind != kind:
         raise StudyError(f'{out} holds a {study.kind} study, not a {kind} one')
-    print(f'{kind}: resuming {out} (its stored study; study flags ignored)')
+    given = explicit_flags(args, parser) if parser is not None else []
+    if given:
+        flags = build(args)
+        if args.chunk_size is None:
+            flags = replace(flags, chunk_size=study.chunk_size)
+        check_resumable(out, flags)
+        print(f'{kind}: resuming {out} (the flags {" ".join(given)} describe its study)')
+    else:
+        print(f'{kind}: resuming {out} (its stored study)')
     return out, study
+
+
+def run_cli(args: argparse.Namespace, prog: str, study: Study, out: pathlib.Path,
+            describe: Callable[[Study], str]) -> RunReport | int:
+    """Run a study for a CLI: check --out, size the chunks, estimate, refuse, run.
+
+    Prints what it does (the dashboard link, the estimate, what --overwrite removed) and
+    returns the run's report, or an exit status (1 on a StudyError, 130 on Ctrl-C) after
+    printing the reason on stderr.
+    """
+    resume = bool(args.resume)
+    try:
+        if not resume:
+            engine.clear_output(out, args.overwrite, remove=False)
+        with engine.running(engine.executor_for(args.cluster, args.workers,
+                                                args.worker_timeout,
+                                                say=lambda t: print(t, flush=True))) as ex:
+            workers = ex.n_workers
+            if not resume and args.chunk_size is None:
+                study = replace(study, chunk_size=engine.chunk_size_for(study, workers,
+                                                                        study.chunk_size))
+            print(describe(study), flush=True)
+            est = engine.check_size(study, workers, args.yes or resume)
+            print(f'estimate: {est.text()}', flush=True)
+            if not resume:
+                removed = engine.clear_output(out, args.overwrite)
+                if removed:
+                    print(f'--overwrite: removed the old study in {out}: '
+                          f'{", ".join(removed)}', flush=True)
+            out.mkdir(parents=True, exist_ok=True)
+            return engine.run_study(study, out, ex, resume=resume, overwrite=True,
+                                    progress=ProgressBar(args.quiet))
+    except StudyError as err:
+        print(f'{prog}: {err}', file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        if (out / engine.RESULTS / '_common_metadata').is_file():
+            print(f'\n{prog}: interrupted; finish with: {prog} --resume {out}',
+                  file=sys.stderr)
+        else:
+            print(f'\n{prog}: interrupted before the first chunk was written; nothing to '
+                  f'resume: run the same command again', file=sys.stderr)
+        return 130

@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Mapping, Sequence
 import csv
+from dataclasses import replace
 import math
 import pathlib
 import sys
@@ -33,10 +34,10 @@ from trident_sim.integrator import PulseArrays
 from trident_sim.params import ParamError, RobotParams
 from trident_sim.studies import engine
 from trident_sim.studies.common import (
-    ProgressBar,
     add_engine_flags,
     add_robot_flags,
     robots_for,
+    run_cli,
     study_for,
 )
 from trident_sim.studies.engine import Study, StudyError, robot_fields
@@ -126,9 +127,33 @@ def make_study(robots: Mapping[str, Mapping[str, float]], motor: str,
     study = Study(kind, robots, motor, {'gamma_max': 0.0, 'omega_c': 0.0, 'omega_e': omega_e,
                                          'rest': rest}, tuple(ordered), tuple(samples), drag,
                   rtol, atol, chunk_size)
-    for v in range(study.n_variants):  # every robot must be physical before any work starts
-        study.variant(v)
+    check_robots(study)
     return study
+
+
+def check_robots(study: Study) -> None:
+    """Check that every robot of ``study`` is physical, before any work starts.
+
+    RobotParams checks each field on its own (a range per field), so the product of the
+    robot axes is physical when each value of each axis is, with every motor in play: that
+    is the sum of the axis lengths to build, not their product (5 million robots of two
+    axes: 4,500 checks, half a second).
+
+    :raises ParamError: naming the value (and its axis) that is not physical.
+    """
+    motors = next((a.values for a in study.robot_axes if a.name == MOTOR), (study.motor,))
+    for motor in motors:
+        base = RobotParams(**study.robots[motor])
+        for axis in study.robot_axes:
+            if axis.name == MOTOR:
+                continue
+            for value in dict.fromkeys(axis.values):
+                try:
+                    replace(base, **{axis.name: float(value)})
+                except ParamError as err:
+                    raise ParamError(f'--vary {axis.name}: {err}') from None
+        for sample in study.samples:
+            replace(base, **sample)
 
 
 def table_columns(out: pathlib.Path) -> tuple[Study, dict[str, np.ndarray]]:
@@ -281,13 +306,16 @@ def plot_contours(study: Study, cols: Mapping[str, np.ndarray], out_dir: pathlib
 
 
 def run(study: Study, out: pathlib.Path, *, cluster: str | None = None,
-        workers: int | None = None, resume: bool = False,
+        workers: int | None = None, resume: bool = False, overwrite: bool = False,
         progress: Callable[[int, int], None] | None = None,
         on_chunk: Callable[[engine.ChunkResult], None] | None = None) -> engine.RunReport:
-    """Run ``study`` into ``out`` on the executor ``cluster`` names (None: local processes)."""
+    """Run ``study`` into ``out`` on the executor ``cluster`` names (None: local processes).
+
+    See :func:`engine.run_study` for ``resume`` and ``overwrite``.
+    """
     with engine.running(engine.executor_for(cluster, workers)) as executor:
-        return engine.run_study(study, out, executor, resume=resume, progress=progress,
-                                on_chunk=on_chunk)
+        return engine.run_study(study, out, executor, resume=resume, overwrite=overwrite,
+                                progress=progress, on_chunk=on_chunk)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -352,7 +380,7 @@ def study_from_args(args: argparse.Namespace) -> Study:
     return make_study(robots, motors[0] if motor not in motors else motor, axes,
                       omega_e=pulse.get('omega_e', args.omega_e * DEG),
                       rest=pulse.get('rest', 0.0), drag=not args.no_drag, rtol=args.rtol,
-                      atol=args.atol, chunk_size=args.chunk_size)
+                      atol=args.atol, chunk_size=args.chunk_size or CHUNK_SIZE)
 
 
 def describe(study: Study) -> str:
@@ -374,9 +402,10 @@ def describe(study: Study) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the sweep from the command line; return the exit status."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
     try:
-        out, study = study_for(args, 'sweep', study_from_args)
+        out, study = study_for(args, 'sweep', study_from_args, parser)
         plot_axes = tuple(s.strip() for s in args.plot.split(','))
         if len(plot_axes) != 2:
             raise SpecError(f'--plot {args.plot}: expected X,Y')
@@ -389,18 +418,10 @@ def main(argv: list[str] | None = None) -> int:
     except (ParamError, SpecError, StudyError, ValueError) as err:
         print(f'sweep: {err}', file=sys.stderr)
         return 2
-    out.mkdir(parents=True, exist_ok=True)
-    print(describe(study))
     start = time.monotonic()
-    try:
-        report = run(study, out, cluster=args.cluster, workers=args.workers,
-                     resume=bool(args.resume), progress=ProgressBar(args.quiet))
-    except StudyError as err:
-        print(f'sweep: {err}', file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print(f'\nsweep: interrupted; finish with: sweep --resume {out}', file=sys.stderr)
-        return 130
+    report = run_cli(args, 'sweep', study, out, describe)
+    if isinstance(report, int):
+        return report
     elapsed = time.monotonic() - start
     study, cols = table_columns(out)
     print(f'computed {report.computed} chunks ({report.skipped} already done) in '
@@ -422,7 +443,6 @@ def main(argv: list[str] | None = None) -> int:
         for path in paths:
             print(f'wrote {path}')
     return 0
-
 
 
 if __name__ == '__main__':

@@ -38,10 +38,10 @@ import yaml
 from trident_sim.params import ParamError, RobotParams
 from trident_sim.studies import engine, sweep
 from trident_sim.studies.common import (
-    ProgressBar,
     add_engine_flags,
     add_robot_flags,
     robots_for,
+    run_cli,
     study_for,
 )
 from trident_sim.studies.engine import Study, StudyError
@@ -271,31 +271,21 @@ def study_from_args(args: argparse.Namespace) -> Study:
     robots = robots_for(args, (args.motor,))
     return make_study(robots, args.motor, dist, args.samples, args.seed, design,
                       omega_e=args.omega_e * DEG, drag=not args.no_drag, rtol=args.rtol,
-                      atol=args.atol, chunk_size=args.chunk_size)
+                      atol=args.atol, chunk_size=args.chunk_size or sweep.CHUNK_SIZE)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the Monte Carlo study from the command line; return the exit status."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
     try:
-        out, study = study_for(args, 'uncertainty', study_from_args)
+        out, study = study_for(args, 'uncertainty', study_from_args, parser)
     except (ParamError, SpecError, StudyError, ValueError) as err:
         print(f'uncertainty: {err}', file=sys.stderr)
         return 2
-    out.mkdir(parents=True, exist_ok=True)
-    names = ', '.join(study.samples[0])
-    print(f'uncertainty: {len(study.samples)} samples of {names} x {study.n_pulses} design '
-          f'points = {study.n_points} jumps in {study.n_chunks} chunks')
-    try:
-        report = sweep.run(study, out, cluster=args.cluster, workers=args.workers,
-                           resume=bool(args.resume), progress=ProgressBar(args.quiet))
-    except StudyError as err:
-        print(f'uncertainty: {err}', file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print(f'\nuncertainty: interrupted; finish with: uncertainty --resume {out}',
-              file=sys.stderr)
-        return 130
+    report = run_cli(args, 'uncertainty', study, out, describe)
+    if isinstance(report, int):
+        return report
     study, table = engine.load_results(out)
     summary = summarize_samples(study, engine.columns(table))
     write_summary(out / 'uncertainty.csv', summary)
@@ -303,6 +293,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f'computed {report.computed} chunks ({report.skipped} already done) in '
           f'{report.wall_s:.1f} s; wrote {out / "uncertainty.csv"} and {out / engine.RESULTS}')
     return 0
+
+
+def describe(study: Study) -> str:
+    """One line for the console: samples, design points, chunks."""
+    names = ', '.join(study.samples[0])
+    return (f'uncertainty: {len(study.samples)} samples of {names} x {study.n_pulses} design '
+            f'points = {study.n_points} jumps in {study.n_chunks} chunks')
 
 
 if __name__ == '__main__':
