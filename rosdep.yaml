@@ -22,6 +22,10 @@ python3-pyarrow-pip:
   ubuntu:
     pip:
       packages: [pyarrow]
+python3-bokeh-pip:
+  ubuntu:
+    pip:
+      packages: [bokeh]
 python3-pytest-timeout:
   ubuntu:
     apt:

@@ -33,6 +33,10 @@
   <!-- Optional: studies on a Dask cluster (the cluster option of sweep, optimize, uncertainty) -->
   <exec_depend>python3-dask</exec_depend>
   <exec_depend>python3-distributed</exec_depend>
+  <!-- the Dask dashboard (without it the studies say the dashboard is off) -->
+  <exec_depend>python3-bokeh-pip</exec_depend>
+  <!-- reading study results as data frames (pandas.read_parquet, the README's example) -->
+  <exec_depend>python3-pandas</exec_depend>
   <!-- rosbags (PyPI only, pinned in env/requirements-py.txt): calibrate reads bags -->
   <exec_depend>python3-rosbags-pip</exec_depend>
 

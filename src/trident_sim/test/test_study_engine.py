@@ -1,6 +1,7 @@
 """The study engine: same bits everywhere, killed workers, resume, Parquet metadata, --vary."""
 from __future__ import annotations
 
+import contextlib
 from dataclasses import replace
 import json
 import os
@@ -216,28 +217,141 @@ def test_vary_converts_degrees_and_lists_presets():
     assert parse_vary('ω_C=100').name == 'omega_c' and parse_vary('Kp=1:2:1').name == 'kp'
 
 
-@pytest.fixture
-def dask_scheduler(tmp_path):
-    """A real ``dask scheduler`` and one ``dask worker`` process on localhost."""
-    info = tmp_path / 'scheduler.json'
-    procs = [subprocess.Popen([sys.executable, '-m', 'distributed.cli.dask_scheduler',
-                               '--scheduler-file', str(info), '--host', '127.0.0.1',
-                               '--port', '0', '--dashboard-address', ':0'],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+def pool_workers(main: psutil.Process) -> list[psutil.Process]:
+    """The forked pool workers of ``main`` (its children running its own command line)."""
+    out = []
+    for child in main.children():
+        with contextlib.suppress(psutil.Error):
+            if child.cmdline() == main.cmdline():
+                out.append(child)
+    return out
+
+
+def alive(procs: list[psutil.Process]) -> list[psutil.Process]:
+    """Those of ``procs`` still running (a zombie waiting for init to reap it is gone)."""
+    out = []
+    for p in procs:
+        with contextlib.suppress(psutil.Error):
+            if p.is_running() and p.status() != psutil.STATUS_ZOMBIE:
+                out.append(p)
+    return out
+
+
+def test_pool_workers_die_with_the_main_process_after_a_sigkill(tmp_path):
+    cmd = [sys.executable, '-m', 'trident_sim.studies.sweep', *VARY, '--chunk-size', '1',
+           '--workers', '2', '--out', str(tmp_path / 'k'), '--no-plots', '--quiet']
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
-        deadline = time.monotonic() + 60
-        while not (info.is_file() and info.stat().st_size):
-            assert time.monotonic() < deadline and procs[0].poll() is None
+        main = psutil.Process(proc.pid)
+        deadline = time.monotonic() + 120
+        workers: list[psutil.Process] = []
+        while len(workers) < 2 or not list((tmp_path / 'k').glob('results/part-*')):
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.monotonic() < deadline, 'the pool did not start'
+            workers = pool_workers(main)
             time.sleep(0.05)
-        procs.append(subprocess.Popen([sys.executable, '-m', 'distributed.cli.dask_worker',
-                                       '--scheduler-file', str(info), '--nworkers', '1',
-                                       '--nthreads', '1', '--no-dashboard'],
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-        yield json.loads(info.read_text())['address'], procs[0]
+    finally:
+        proc.kill()
+        proc.wait(30)
+    deadline = time.monotonic() + 5.0
+    while alive(workers) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    left = alive(workers)
+    for p in left:
+        p.kill()
+    assert not left, f'pool workers {[p.pid for p in left]} outlived their parent by 5 s'
+
+
+def start_scheduler(tmp_path: pathlib.Path, procs: list[subprocess.Popen]) -> str:
+    """Start a real ``dask scheduler`` on a free 127.0.0.1 port; return its address."""
+    info = tmp_path / 'scheduler.json'
+    procs.append(subprocess.Popen([sys.executable, '-m', 'distributed.cli.dask_scheduler',
+                                   '--scheduler-file', str(info), '--host', '127.0.0.1',
+                                   '--port', '0', '--dashboard-address', '127.0.0.1:0'],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+    deadline = time.monotonic() + 60
+    while not (info.is_file() and info.stat().st_size):
+        assert time.monotonic() < deadline and procs[0].poll() is None
+        time.sleep(0.05)
+    return json.loads(info.read_text())['address']
+
+
+def start_workers(address: str, n: int, procs: list[subprocess.Popen]) -> None:
+    """Start ``dask worker --nworkers n`` on ``address`` and wait until all have joined."""
+    procs.append(subprocess.Popen([sys.executable, '-m', 'distributed.cli.dask_worker',
+                                   address, '--nworkers', str(n), '--nthreads', '1',
+                                   '--no-dashboard', '--host', '127.0.0.1'],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+    import distributed
+
+    with distributed.Client(address, timeout=30) as client:
+        client.wait_for_workers(n, timeout=120)
+
+
+@pytest.fixture
+def dask_processes(tmp_path):
+    """Started processes (scheduler first), killed afterwards."""
+    procs: list[subprocess.Popen] = []
+    try:
+        yield procs
     finally:
         for proc in reversed(procs):
             proc.kill()
             proc.wait(30)
+
+
+@pytest.fixture
+def dask_scheduler(tmp_path, dask_processes):
+    """A real ``dask scheduler`` and one ``dask worker`` process on localhost."""
+    address = start_scheduler(tmp_path, dask_processes)
+    start_workers(address, 1, dask_processes)
+    return address, dask_processes[0]
+
+
+def test_a_separate_scheduler_and_workers_write_the_bytes_of_local_processes(
+        tmp_path, dask_processes, capsys):
+    address = start_scheduler(tmp_path, dask_processes)
+    start_workers(address, 2, dask_processes)
+    local, dask = tmp_path / 'local', tmp_path / 'dask'
+    flags = [*VARY, '--chunk-size', '2', '--no-plots', '--quiet', '--csv', 'yes']
+    assert sweep.main([*flags, '--workers', '2', '--out', str(local)]) == 0
+    assert sweep.main([*flags, '--cluster', address, '--out', str(dask)]) == 0
+    out = capsys.readouterr().out
+    assert 'Dask dashboard: http://127.0.0.1:' in out
+    names = sorted(p.relative_to(local) for p in local.rglob('*') if p.is_file())
+    assert len(names) == 8  # 6 parts, the metadata, the CSV
+    assert names == sorted(p.relative_to(dask) for p in dask.rglob('*') if p.is_file())
+    for name in names:
+        assert (local / name).read_bytes() == (dask / name).read_bytes(), name
+
+
+def test_a_scheduler_without_workers_is_waited_for_then_refused(tmp_path, dask_processes,
+                                                                 capsys):
+    address = start_scheduler(tmp_path, dask_processes)
+    out = tmp_path / 'none'
+    assert sweep.main([*VARY, '--cluster', address, '--worker-timeout', '2', '--out',
+                       str(out), '--quiet']) == 1
+    cap = capsys.readouterr()
+    assert f'waiting for workers on {address} (up to 2 s): start them with dask worker ' \
+        f'{address} --nthreads 1' in cap.out
+    assert f'sweep: no worker joined the Dask scheduler {address} in 2 s' in cap.err
+    assert not out.exists()
+
+
+def test_the_dask_window_keeps_two_chunks_per_worker_in_flight(reference, tmp_path):
+    made, finished, most = [0], [0], [0]
+    study = small_study(chunk_size=1)
+
+    def make(i: int) -> engine.Chunk:
+        made[0] += 1
+        most[0] = max(most[0], made[0] - finished[0])
+        return study.chunk(i)
+
+    def done(res: engine.ChunkResult) -> None:
+        finished[0] += 1
+    with engine.DaskExecutor('local:2') as ex:
+        ex.run(make, range(study.n_chunks), done)
+    assert finished[0] == 12 and most[0] == 4
 
 
 def test_a_lost_scheduler_stops_the_study_and_resume_finishes_it(reference, tmp_path,
@@ -257,3 +371,26 @@ def test_a_lost_scheduler_stops_the_study_and_resume_finishes_it(reference, tmp_
     report = sweep.run(engine.stored_study(out), out, workers=2, resume=True)
     assert (report.computed, report.skipped) == (12 - have, have)
     assert_same_bits(rows(out), reference)
+
+
+def test_a_lost_scheduler_is_one_line_not_a_traceback(tmp_path, dask_scheduler):
+    address, scheduler = dask_scheduler
+    out = tmp_path / 'lost'
+    cmd = [sys.executable, '-m', 'trident_sim.studies.sweep', *VARY, '--chunk-size', '1',
+           '--cluster', address, '--out', str(out), '--no-plots', '--quiet']
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(out.glob('results/part-*')):
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.monotonic() < deadline, 'no chunk was written'
+            time.sleep(0.05)
+        scheduler.kill()
+        scheduler.wait(30)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 1, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f'sweep: lost the Dask scheduler {address}') \
+        and lines[0].endswith('the chunks done so far are kept: --resume'), err

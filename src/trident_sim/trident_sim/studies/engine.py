@@ -495,10 +495,10 @@ class DaskExecutor:
                 res = fut.result()
                 del flight[fut]
                 fut.release()
+                done(res)
                 nxt = next(queue, None)
                 if nxt is not None:
-                    pending.add(submit(nxt))  # before writing: the worker never waits on us
-                done(res)
+                    pending.add(submit(nxt))
         except KeyboardInterrupt:
             with contextlib.suppress(Exception):
                 client.cancel(list(flight))
