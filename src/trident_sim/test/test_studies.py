@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import csv
 import math
 
 import numpy as np
@@ -72,7 +73,8 @@ def test_optimize_improves_on_its_start_within_bounds(capsys):
     assert '75:1' in text and 'dy [mm]' in text
 
 
-def test_optimize_restarts_run_in_parallel_with_the_same_result_as_in_sequence(capsys):
+def test_optimize_restarts_run_in_parallel_with_the_same_result_as_in_sequence(capsys,
+                                                                             tmp_path):
     p = RobotParams()
     tasks = optimize.restarts(p, ['75:1'], 'paper', 3, seed=2, max_evals=8, rtol=1e-5)
     assert tasks[0].x0 is None and len({t.x0 for t in tasks}) == 3
@@ -84,6 +86,41 @@ def test_optimize_restarts_run_in_parallel_with_the_same_result_as_in_sequence(c
     best = optimize.best_per_motor(one)
     assert len(best) == 1 and best[0].apex_dy == max(d.apex_dy for d in one)
     assert optimize.main(['--restarts', '2', '--max-evals', '4', '--rtol', '1e-4',
-                          '--workers', '2']) == 0
-    assert 'best of 2 searches' in capsys.readouterr().out
-    assert optimize.main(['--restarts', '0']) == 2
+                          '--workers', '2', '--out', str(tmp_path), '--quiet']) == 0
+    out = capsys.readouterr().out
+    assert 'best of 2 searches' in out
+    # 4 jumps cannot converge in 6 dimensions (the first simplex alone takes 7): said so
+    assert '75:1: stopped at --max-evals 4 without converging' in out
+    with open(tmp_path / 'optimize.csv', newline='') as f:
+        rows = list(csv.DictReader(f))
+    assert tuple(rows[0]) == optimize.CSV_COLUMNS and len(rows) == 2
+    assert [int(r['converged']) for r in rows] == [0, 0]
+    assert sum(int(r['best']) for r in rows) == 1
+    best = next(r for r in rows if r['best'] == '1')
+    assert float(best['apex_dy_m']) == max(float(r['apex_dy_m']) for r in rows)
+    assert float(best['L_m']) == optimize.best_per_motor(
+        optimize.optimize_parallel(optimize.restarts(p, ['75:1'], 'paper', 2, 1, 4, 1e-4),
+                                   LocalExecutor(1)))[0].x[0]
+
+
+@pytest.mark.parametrize(('flag', 'value'), [('--restarts', '0'), ('--max-evals', '0'),
+                                             ('--max-evals', '-1'), ('--workers', '0')])
+def test_optimize_refuses_non_positive_counts(flag, value, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        optimize.main([flag, value, '--out', str(tmp_path)])
+    assert exc.value.code == 2
+    assert f'argument {flag}: {value}: must be >= 1' in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
+def test_optimize_shows_progress_and_says_when_it_converged(tmp_path, capsys):
+    assert optimize.main(['--max-evals', '150', '--rtol', '1e-4', '--workers', '1',
+                          '--out', str(tmp_path)]) == 0
+    cap = capsys.readouterr()
+    assert '150/150 evaluations' in cap.err
+    rows = list(csv.DictReader(open(tmp_path / 'optimize.csv', newline='')))
+    converged = rows[0]['converged'] == '1'
+    assert int(rows[0]['evaluations']) <= 150
+    assert ('stopped at --max-evals 150 without converging' in cap.out) != converged
+    assert optimize.main(['--max-evals', '3', '--out', str(tmp_path), '--quiet']) == 2
+    assert f'optimize: --out {tmp_path} is not empty' in capsys.readouterr().err

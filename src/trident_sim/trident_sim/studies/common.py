@@ -103,20 +103,26 @@ def add_engine_flags(parser: argparse.ArgumentParser, chunk_size: int) -> None:
 
 
 class ProgressBar:
-    """A one-line text progress bar on stderr."""
+    """A one-line text progress bar on stderr, redrawn at most 10 times a second."""
 
-    def __init__(self, quiet: bool = False) -> None:
+    def __init__(self, quiet: bool = False, unit: str = 'points') -> None:
         self.quiet = quiet
+        self.unit = unit
         self.start = time.monotonic()
+        self._drawn = -1.0
 
     def __call__(self, done: int, total: int) -> None:
-        """Redraw the bar for ``done`` of ``total`` points."""
+        """Redraw the bar for ``done`` of ``total``."""
         if self.quiet:
             return
+        now = time.monotonic()
+        if done < total and now - self._drawn < 0.1:
+            return
+        self._drawn = now
         width = 30
         fill = int(width * done / max(total, 1))
-        sys.stderr.write(f'\r[{"#" * fill}{"." * (width - fill)}] {done}/{total} points '
-                         f'{time.monotonic() - self.start:6.1f} s')
+        sys.stderr.write(f'\r[{"#" * fill}{"." * (width - fill)}] {done}/{total} {self.unit} '
+                         f'{now - self.start:6.1f} s')
         if done >= total:
             sys.stderr.write('\n')
         sys.stderr.flush()
