@@ -209,6 +209,19 @@ def test_contours_over_two_axes_fix_or_maximise_the_third(reference, tmp_path):
     assert [p.read_bytes()[:4] for p in paths] == [b'\x89PNG'] * 4
 
 
+def test_range_values_are_clean_decimals():
+    assert parse_vary('L=0.1:0.2:0.05').values == (0.1, 0.15, 0.2)
+    assert parse_vary('c_y=0:0.3:0.1').values == (0.0, 0.1, 0.2, 0.3)
+    assert parse_vary('omega_c=70:210:70').values == (70 * DEG, 140 * DEG, 210 * DEG)
+
+
+def test_parquet_rows_are_in_point_order_for_any_reader(reference, tmp_path):
+    run_study(small_study(), tmp_path, LocalExecutor(2))
+    table = ds.dataset(tmp_path / engine.RESULTS, format='parquet').to_table()
+    assert np.array_equal(table.column('point').to_numpy(), np.arange(12))
+    assert np.array_equal(table.column('apex_dy_m').to_numpy(), reference['apex_dy_m'])
+
+
 def test_vary_converts_degrees_and_lists_presets():
     axis = parse_vary('omega_c=70:210:70')
     assert axis.values == pytest.approx((70 * DEG, 140 * DEG, 210 * DEG))

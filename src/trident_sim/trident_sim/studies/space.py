@@ -133,8 +133,15 @@ def inclusive_range(start: float, stop: float, step: float, what: str) -> list[f
     if abs(count - n) > 1e-9 * max(1.0, abs(count)):
         raise SpecError(f'{what}: step {step:g} does not divide the range {start:g}..{stop:g} '
                         f'({count:.4g} steps)')
-    # k * step from start (not accumulated) so that resumed and fresh studies agree bit for bit
-    return [start + k * step for k in range(n + 1)]
+    # k * step from start (not accumulated) so that resumed and fresh studies agree bit for
+    # bit, rounded to 12 significant digits so that 0.1:0.2:0.05 holds 0.15, not
+    # 0.15000000000000002 (a CLI value has fewer digits than that)
+    return [clean(start + k * step) for k in range(n + 1)]
+
+
+def clean(value: float) -> float:
+    """Return ``value`` rounded to 12 significant digits (the float nearest that decimal)."""
+    return float(f'{value:.12g}')
 
 
 def parse_assignment(spec: str, flag: str = '--vary') -> tuple[str, str]:
