@@ -98,3 +98,19 @@ def test_bad_uncertainty_flags_are_named(tmp_path, capsys):
     with pytest.raises(SpecError, match='out of range'):
         uncertainty.parse_interval('L=10:20')
     assert math.isclose(uncertainty.parse_interval('alpha=10:30')[2], 30 * DEG)
+
+
+def test_uncertainty_refuses_a_non_empty_out_and_a_resume_with_other_samples(study_dir,
+                                                                             capsys):
+    before = sorted(p.name for p in (study_dir / engine.RESULTS).iterdir())
+    assert uncertainty.main([*DESIGN, *UNCERTAIN, '--samples', '5', '--out', str(study_dir),
+                             '--quiet']) == 1
+    assert f'uncertainty: --out {study_dir} is not empty' in capsys.readouterr().err
+    assert uncertainty.main(['--resume', str(study_dir), *DESIGN, *UNCERTAIN, '--samples', '6',
+                             '--seed', '3', '--quiet']) == 2
+    assert f'uncertainty: {study_dir} holds another study: Monte Carlo samples: stored 5, ' \
+        'flags 6 (resume it with --resume alone' in capsys.readouterr().err
+    assert uncertainty.main(['--resume', str(study_dir), *DESIGN, *UNCERTAIN, '--samples', '5',
+                             '--seed', '4', '--quiet']) == 2
+    assert 'Monte Carlo samples: stored 5, flags 5 (other draws)' in capsys.readouterr().err
+    assert sorted(p.name for p in (study_dir / engine.RESULTS).iterdir()) == before

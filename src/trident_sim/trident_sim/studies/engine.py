@@ -419,6 +419,7 @@ class DaskExecutor:
                 dashboard_address='127.0.0.1:0' if dashboard else None,
                 silence_logs=logging.CRITICAL)
             self._client = distributed.Client(self._cluster)
+            self._client.wait_for_workers(n, timeout=self.worker_timeout)  # all, to size
         else:
             self._client = distributed.Client(self.address, timeout=10)
         if dashboard:
@@ -706,14 +707,16 @@ def clear_output(out: pathlib.Path, overwrite: bool = False, remove: bool = True
 
 
 # -- estimates ------------------------------------------------------------------------------
-# Measured by bench/bench_study_scale.py on the 2-core development machine under load (median
-# compute per point at chunks of 256, drag on): the time estimate is this times the points
-# over the workers. Slow points (small omega_C) cost more; the figure is of the paper's mix.
-SECONDS_PER_POINT = 6e-3
-# Client memory per result row once the whole study is read back (the sweep's plots and CSV,
-# the uncertainty summary): numpy columns and the pyarrow table they come from.
+# Cost of one point on one whole core, for the time estimate (this times the points over the
+# workers): the paper's 880-point grid (drag on, chunks of 220) took 99 ms per point on one
+# process of the shared 2-core development machine at a load average of 16, about 12 ms of a
+# core. Slow points (small omega_C) cost more than fast ones; the figure is the paper's mix.
+SECONDS_PER_POINT = 12e-3
+# Client memory per result row once the whole study is read back (the sweep's CSV and plots,
+# the uncertainty summary): the pyarrow table and its numpy columns (bench_study_scale.py
+# --memory measures it).
 ROW_BYTES = 600
-PART_BYTES_PER_ROW = 180  # Parquet on disk, measured likewise
+PART_BYTES_PER_ROW = 130  # Parquet on disk: 121 bytes per row measured on the paper's grid
 LIMITS = {'points': 10 ** 7, 'seconds': 3600.0, 'memory': 0.5}  # memory: of physical RAM
 
 
@@ -742,7 +745,7 @@ class Estimate:
         """One line of figures (CLI units: h, GiB)."""
         return (f'{self.points} points in {self.chunks} chunks: about {_duration(self.seconds)} '
                 f'on {self.workers} worker{"s" if self.workers != 1 else ""} '
-                f'({SECONDS_PER_POINT * 1e3:g} ms per point measured), {_size(self.memory)} '
+                f'({SECONDS_PER_POINT * 1e3:g} ms of a core per point), {_size(self.memory)} '
                 f'of client memory to read the results back, {_size(self.disk)} of Parquet')
 
     def over(self, limits: Mapping[str, float] = LIMITS) -> list[str]:
