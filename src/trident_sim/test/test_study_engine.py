@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+import urllib.request
 
 import numpy as np
 import psutil
@@ -330,7 +331,11 @@ def test_a_separate_scheduler_and_workers_write_the_bytes_of_local_processes(
     assert sweep.main([*flags, '--workers', '2', '--out', str(local)]) == 0
     assert sweep.main([*flags, '--cluster', address, '--out', str(dask)]) == 0
     out = capsys.readouterr().out
-    assert 'Dask dashboard: http://127.0.0.1:' in out
+    link = next(line.split(': ', 1)[1] for line in out.splitlines()
+                if line.startswith('Dask dashboard: '))
+    assert link.startswith('http://127.0.0.1:') and link.endswith('/status')
+    with urllib.request.urlopen(link, timeout=30) as page:  # served: bokeh is installed
+        assert page.status == 200 and b'Dask' in page.read()
     names = sorted(p.relative_to(local) for p in local.rglob('*') if p.is_file())
     assert len(names) == 8  # 6 parts, the metadata, the CSV
     assert names == sorted(p.relative_to(dask) for p in dask.rglob('*') if p.is_file())
