@@ -1,24 +1,31 @@
 """The study engine: a study cut into chunks of points, run on local processes or Dask.
 
 A :class:`Study` is a set of robots (the product of its robot axes, times its Monte Carlo
-samples) and a set of pulses (the product of its pulse axes). Each chunk is one robot and an
-interleaved share of the pulses, integrated in one :class:`BatchIntegrator` call by
-:func:`run_chunk`. Only the chunk (robot parameters and pulse arrays) goes to a worker and only
-its result rows come back.
+samples) and a set of pulses (the product of its pulse axes). Each chunk is one robot and a
+contiguous run of its pulses, integrated in one :class:`BatchIntegrator` call by
+:func:`run_chunk`. Only the chunk (robot parameters and pulse arrays, built for that chunk
+alone) goes to a worker and only its result rows come back.
 
-Chunking depends on the study alone (never on the number of workers), the chunk kernel is a
-pure function of its chunk, and results are put back in point order, so a study gives the same
+Chunking depends on the study alone (its stored ``chunk_size``; the CLIs choose it from the
+worker count with :func:`chunk_size_for` before the study starts), the chunk kernel is a pure
+function of its chunk, and results are put back in point order, so a study gives the same
 bits on one process, on a pool, on a Dask cluster, or resumed after a kill.
 
-Storage (``out/results/``): one Parquet file per chunk, ``part-NNNNNN.parquet``, written
-atomically once the chunk is done, and ``_common_metadata`` with the schema and the study's
-full description (``trident.study``: axes, fixed parameters, tolerances, model version).
-``--resume`` reads that description and computes only the chunks without a part file.
+Storage (``out/results/``): one Parquet file per chunk, ``part-NNNNNN.parquet`` (in name
+order the points in order), written atomically once the chunk is done, and
+``_common_metadata`` with the schema and the study's full description (``trident.study``:
+axes, fixed parameters, tolerances, model version). ``--resume`` reads that description,
+checks it (:func:`check_resumable`) and computes only the chunks without a part file.
+
+Before a study runs, :func:`check_size` estimates it (:class:`Estimate`) and refuses one over
+:data:`LIMITS`; :func:`clear_output` refuses a non-empty output directory unless told to
+replace it.
 
 Executors: :class:`LocalExecutor` (process pool, the default; a pool broken by a killed worker
-is rebuilt and the unfinished chunks are resubmitted) and :class:`DaskExecutor`
-(``tcp://HOST:8786`` or ``local:N``; dask is imported only then, and it reschedules the chunks
-of a lost worker itself).
+is rebuilt and the unfinished chunks are resubmitted; its workers exit when the study's
+process dies) and :class:`DaskExecutor` (``tcp://HOST:8786`` or ``local:N``; dask is imported
+only then, and it reschedules the chunks of a lost worker itself). Both keep at most 2 chunks
+per worker in flight, so the client's memory does not grow with the study.
 """
 from __future__ import annotations
 
@@ -394,7 +401,8 @@ class DaskExecutor:
 
         from distributed.comm import CommClosedError
 
-        # The client logs a traceback per lost connection; the study says it in one line.
+        # The client logs a traceback per lost connection; the study says it in one line
+        # (these loggers stay quiet in this process afterwards).
         for name in _QUIET_LOGGERS:
             logging.getLogger(name).setLevel(logging.CRITICAL)
         try:
