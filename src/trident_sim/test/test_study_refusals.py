@@ -195,3 +195,17 @@ def test_small_grids_are_cut_so_that_every_worker_gets_two_chunks():
     assert sum(sizes) == big.n_points and max(sizes) - min(sizes) <= 1
     assert np.array_equal(np.concatenate([big.chunk(i).points for i in range(4)]),
                           np.arange(4 * 220))
+
+
+def test_a_format_1_study_is_resumed_with_its_interleaved_chunks():
+    study = sweep.study_from_args(sweep.build_parser().parse_args([*VARY, '--chunk-size', '2']))
+    desc = study.describe()
+    assert desc['format'] == engine.FORMAT == 2
+    assert list(study.chunk(1).points) == [2, 3]  # contiguous
+    old = engine.Study.load({**desc, 'format': 1})
+    assert old.interleaved and old.describe()['format'] == 1
+    assert list(old.chunk(0).points) == [0, 2] and list(old.chunk(1).points) == [1, 3]
+    assert [old.chunk_points(i) for i in range(old.n_chunks)] == [2] * 6
+    assert engine.differences(desc, old.describe()) == ['format: stored 2, flags 1']
+    with pytest.raises(engine.StudyError, match='study format 3 is not 1 or 2'):
+        engine.Study.load({**desc, 'format': 3})

@@ -605,7 +605,7 @@ def differences(stored: Mapping, given: Mapping) -> list[str]:
     """
     out = []
     for key in sorted(set(stored) | set(given)):
-        if key in ('model_version', 'n_points', 'n_chunks', 'format'):
+        if key in ('model_version', 'n_points', 'n_chunks'):
             continue
         a, b = stored.get(key), given.get(key)
         if json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True):
