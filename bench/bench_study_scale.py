@@ -20,6 +20,17 @@ Run: ``python bench/bench_study_scale.py`` (2,000 points, 3 rounds, a few minute
 2-core machine);
 ``--full`` runs the 10^5-point study the issue names (20 x 50 x 100; ~10 min per executor on
 a shared 2-core machine).
+
+``--memory``: the client's memory against the study's size, on a separately started
+``dask scheduler`` and 2 ``dask worker`` processes (so that the client process holds the
+client alone). Each size runs in a fresh process whose peak RSS (``ru_maxrss``) is reported:
+10^5 and 10^6 points run to the end through the windowed engine with a stand-in kernel (it
+returns result columns of the real size and types without integrating: the client's work,
+its transfers and its Parquet writing are real, the physics is measured above); 10^7 is a dry
+run that submits through the window, takes 200 results and cancels. Beside them, the baseline:
+the engine before the window, every chunk built and submitted up front (10^6 and 10^7,
+submitted then cancelled). Then the memory to read a finished study back (bytes per row,
+measured at 10^6), the input of the engine's size estimate.
 """
 from __future__ import annotations
 
@@ -97,12 +108,145 @@ def baseline(study: engine.Study, workers: int) -> tuple[float, np.ndarray]:
     return time.perf_counter() - t0, dy
 
 
+def memory_study(points: int) -> engine.Study:
+    """gamma_max 20 x omega_C 50 x L (points / 1000 values): 10^5, 10^6 or 10^7 points."""
+    n_l = points // 1000
+    axes = [range_axis('gamma_max', 15.0, 90.0, 75.0 / 19, 'gamma'),
+            range_axis('omega_c', 70.0, 3500.0, 70.0, 'omega'),
+            range_axis('L', 0.1, 0.1 + (n_l - 1) * 1e-5, 1e-5, 'L')]
+    return sweep.make_study({'75:1': engine.robot_fields(RobotParams())}, '75:1', axes,
+                            omega_e=OMEGA_E, rtol=RTOL, atol=ATOL)
+
+
+def stand_in(chunk: engine.Chunk) -> engine.ChunkResult:
+    """A chunk's result of the real size and types, without integrating (client cost only)."""
+    n = len(chunk.points)
+    cols = {col: np.zeros(n, dtype=bool if name == 'lifted_off' else float) + chunk.index
+            for name, col in engine.OUTPUTS.items()}
+    return engine.ChunkResult(chunk.index, chunk.points, cols, 0.0)
+
+
+def _peak_mib() -> float:
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
+
+
+def memory_child(address: str, points: int, mode: str) -> None:
+    """Run one measurement in this (fresh) process; print one JSON line."""
+    import json
+
+    from distributed import Client
+
+    study = memory_study(points)
+    base = _peak_mib()
+    t0 = time.perf_counter()
+    extra: dict[str, float] = {}
+    with DaskExecutor(address) as ex, tempfile.TemporaryDirectory() as tmp:
+        out = pathlib.Path(tmp) / 'study'
+        if mode == 'window':
+            run_study(study, out, ex, kernel=stand_in)
+            peak = _peak_mib()
+            table = engine.load_results(out)[1]
+            cols = engine.columns(table)  # what the sweep CLI holds for its CSV and plots
+            rows = len(cols['point'])
+            extra['read_back_bytes_per_row'] = (_peak_mib() - peak) * 2 ** 20 / rows
+            extra['parquet_bytes_per_row'] = sum(
+                f.stat().st_size for f in (out / engine.RESULTS).iterdir()) / rows
+            del cols, table
+        elif mode == 'window-dry':
+            def stop(res: engine.ChunkResult, seen: list = []) -> None:  # noqa: B006
+                seen.append(res.index)
+                if len(seen) >= 200:
+                    raise KeyboardInterrupt
+            try:
+                run_study(study, out, ex, kernel=stand_in, on_chunk=stop)
+            except KeyboardInterrupt:
+                pass
+            peak = _peak_mib()
+        else:  # baseline: every chunk built and submitted up front, then cancelled
+            client: Client = ex.client
+            futures = [client.submit(stand_in, study.chunk(i), pure=False)
+                       for i in range(study.n_chunks)]
+            peak = _peak_mib()
+            client.cancel(futures)
+    print(json.dumps({'points': points, 'mode': mode, 'chunks': study.n_chunks,
+                      'start_mib': base, 'peak_mib': peak,
+                      'seconds': time.perf_counter() - t0, **extra}))
+
+
+def memory_bench() -> int:
+    """Client peak RSS against points, windowed engine vs submit-everything baseline."""
+    import json
+    import subprocess
+
+    here = pathlib.Path(__file__).resolve()
+    procs = []
+    with tempfile.TemporaryDirectory() as tmp:
+        info = pathlib.Path(tmp) / 'scheduler.json'
+        try:
+            procs.append(subprocess.Popen(
+                [sys.executable, '-m', 'distributed.cli.dask_scheduler', '--scheduler-file',
+                 str(info), '--host', '127.0.0.1', '--port', '0', '--dashboard-address',
+                 '127.0.0.1:0'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+            while not (info.is_file() and info.stat().st_size):
+                time.sleep(0.1)
+            address = json.loads(info.read_text())['address']
+            procs.append(subprocess.Popen(
+                [sys.executable, '-m', 'distributed.cli.dask_worker', address, '--nworkers',
+                 '2', '--nthreads', '1', '--no-dashboard', '--host', '127.0.0.1'],
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+            rows = []
+            for points, mode in ((10 ** 5, 'window'), (10 ** 6, 'window'),
+                                 (10 ** 7, 'window-dry'), (10 ** 6, 'baseline'),
+                                 (10 ** 7, 'baseline')):
+                res = subprocess.run([sys.executable, str(here), '--memory-child', address,
+                                      str(points), mode], capture_output=True, text=True,
+                                     check=True)
+                rows.append(json.loads(res.stdout.strip().splitlines()[-1]))
+                r = rows[-1]
+                print(f'   {r["points"]:>9} points {r["chunks"]:>6} chunks  {r["mode"]:<11} '
+                      f'client peak RSS {r["peak_mib"]:7.0f} MiB (start {r["start_mib"]:.0f} '
+                      f'MiB) in {r["seconds"]:6.1f} s', flush=True)
+        finally:
+            for proc in reversed(procs):
+                proc.kill()
+                proc.wait(30)
+    by = {(r['points'], r['mode']): r for r in rows}
+    w6, b6 = by[(10 ** 6, 'window')], by[(10 ** 6, 'baseline')]
+    w7, b7 = by[(10 ** 7, 'window-dry')], by[(10 ** 7, 'baseline')]
+    print(f'== client memory: windowed 10^5 -> 10^6 -> 10^7 (dry) '
+          f'{by[(10 ** 5, "window")]["peak_mib"]:.0f} -> {w6["peak_mib"]:.0f} -> '
+          f'{w7["peak_mib"]:.0f} MiB; baseline (all submitted) 10^6 {b6["peak_mib"]:.0f} MiB, '
+          f'10^7 {b7["peak_mib"]:.0f} MiB: {b7["peak_mib"] / w7["peak_mib"]:.1f}x the '
+          f'window at 10^7')
+    print(f'   measured at 10^6: reading the finished study back costs '
+          f'{w6["read_back_bytes_per_row"]:.0f} bytes per row of client memory (engine '
+          f'assumes ROW_BYTES = {engine.ROW_BYTES}); Parquet of the stand-in '
+          f'{w6["parquet_bytes_per_row"]:.0f} bytes per row (constant columns compress: the '
+          f'engine assumes {engine.PART_BYTES_PER_ROW} for real rows)')
+    print('   inputs: peak RSS measured (ru_maxrss of a fresh client process); the stand-in '
+          'kernel is assumed to cost the client what the real one does (same result sizes '
+          'and types); 10^7 windowed is measured over its first 200 chunks (the window '
+          'holds 4 chunks at any size)')
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--full', action='store_true', help='the 10^5-point study')
     ap.add_argument('--chunk-size', type=int, default=sweep.CHUNK_SIZE)
     ap.add_argument('--rounds', type=int, default=3, help='interleaved repeats (default 3)')
+    ap.add_argument('--memory', action='store_true',
+                    help='client memory against points (10^5, 10^6, 10^7) instead')
+    ap.add_argument('--memory-child', nargs=3, metavar=('ADDRESS', 'POINTS', 'MODE'),
+                    help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.memory_child:
+        memory_child(args.memory_child[0], int(args.memory_child[1]), args.memory_child[2])
+        return 0
+    if args.memory:
+        return memory_bench()
     cores = os.cpu_count() or 1
     study = sweep.make_study({'75:1': engine.robot_fields(RobotParams())}, '75:1',
                              study_axes(args.full), omega_e=OMEGA_E, rtol=RTOL, atol=ATOL,
