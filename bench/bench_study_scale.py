@@ -31,6 +31,19 @@ run that submits through the window, takes 200 results and cancels. Beside them,
 the engine before the window, every chunk built and submitted up front (10^6 and 10^7,
 submitted then cancelled). Then the memory to read a finished study back (bytes per row,
 measured at 10^6), the input of the engine's size estimate.
+
+``--memory`` on the shared 2-core development machine (load average 10-16; client peak RSS,
+from a start of 104 MiB with the engine, dask and pyarrow imported):
+
+====================  ======  =====================  =====================
+points                chunks  windowed engine        baseline: all submitted
+====================  ======  =====================  =====================
+10^5                     400  189 MiB (ran, 57 s)    -
+10^6                   4,000  195 MiB (ran, 694 s)   175 MiB (107 s)
+10^7                  40,000  189 MiB (dry, 19 s)    505 MiB (846 s)
+====================  ======  =====================  =====================
+
+Reading a finished 10^6-point study back: 407 bytes per row of client memory.
 """
 from __future__ import annotations
 

@@ -721,9 +721,9 @@ def clear_output(out: pathlib.Path, overwrite: bool = False, remove: bool = True
 # core. Slow points (small omega_C) cost more than fast ones; the figure is the paper's mix.
 SECONDS_PER_POINT = 12e-3
 # Client memory per result row once the whole study is read back (the sweep's CSV and plots,
-# the uncertainty summary): the pyarrow table and its numpy columns (bench_study_scale.py
-# --memory measures it).
-ROW_BYTES = 600
+# the uncertainty summary): the pyarrow table and its numpy columns, 407 bytes measured at
+# 10^6 rows by bench_study_scale.py --memory, plus the sweep's two derived columns and margin.
+ROW_BYTES = 450
 PART_BYTES_PER_ROW = 130  # Parquet on disk: 121 bytes per row measured on the paper's grid
 LIMITS = {'points': 10 ** 7, 'seconds': 3600.0, 'memory': 0.5}  # memory: of physical RAM
 
