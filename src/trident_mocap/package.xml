@@ -18,12 +18,14 @@
   <depend>tf2_msgs</depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <depend>trident_common_ros</depend>
   <depend>rcl_interfaces</depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-scipy</test_depend>
   <test_depend>std_srvs</test_depend>
   <test_depend>trident_sim</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>

@@ -26,6 +26,7 @@ setup(
         'console_scripts': [
             'mocap_node = trident_mocap.mocap_node:main',
             'analyze = trident_mocap.analyze_cli:main',
+            'calibrate_wall = trident_mocap.calibrate_wall_cli:main',
         ],
     },
 )

@@ -60,6 +60,10 @@ def _stop_model(v: str) -> str | None:
     return None if v in STOP_MODELS else f'must be one of {", ".join(STOP_MODELS)}'
 
 
+def _yaw(v: float) -> str | None:
+    return None if -math.pi <= v <= math.pi else 'must be in [-pi, pi] rad'
+
+
 def _point(v: tuple[float, ...]) -> str | None:
     return None if len(v) == 3 else 'needs 3 numbers (x, y, z)'
 
@@ -97,6 +101,7 @@ SCHEMA: dict[str, tuple[str, str, _Check | None]] = {
     'control.kd': ('N*m*s/rad', _NUMBER, _non_negative),
     'control.watchdog_timeout': ('s', _NUMBER, _positive),
     'wall.tilt': ('rad', _NUMBER, _tilt),
+    'wall.yaw': ('rad', _NUMBER, _yaw),
     'wall.origin': ('m', _VECTOR, _point),
     'gravity': ('m/s^2', _NUMBER, _positive),
 }
@@ -163,6 +168,7 @@ class Wall:
 
     tilt: float  # [rad] alpha, from vertical
     origin: tuple[float, float, float]  # [m] wall-frame origin in the mocap world frame
+    yaw: float = 0.0  # [rad] wall +x from world +x, about world z
 
 
 @dataclass(frozen=True)
@@ -423,7 +429,7 @@ def load_robot(overlays: Iterable[Overlay] = (), robot_file: Overlay | None = No
         kp=values['control.kp'],
         kd=values['control.kd'],
         watchdog_timeout=values['control.watchdog_timeout'],
-        wall=Wall(values['wall.tilt'], values['wall.origin']),
+        wall=Wall(values['wall.tilt'], values['wall.origin'], values['wall.yaw']),
         gravity=values['gravity'],
         sources={path: leaf['source'] for path, leaf in sorted(leaves.items())},
         files=tuple(files),
@@ -432,6 +438,17 @@ def load_robot(overlays: Iterable[Overlay] = (), robot_file: Overlay | None = No
         raise RobotFileError(f'motor.installed = {robot.motor!r}: not one of the presets '
                              f'{", ".join(robot.motor_names)} ({origins["motor.installed"]})')
     return robot
+
+
+def load_wall(path: Overlay) -> Wall:
+    """Return the wall of a wall file (wall.yaml's format, complete or only its ``wall:`` part).
+
+    The file is read as an overlay onto the packaged files, so a calibration that writes only
+    the wall is enough.
+
+    :raises RobotFileError: naming the field and file, as :func:`load_robot`.
+    """
+    return load_robot([path]).wall
 
 
 @functools.lru_cache(maxsize=1)

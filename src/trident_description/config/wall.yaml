@@ -5,6 +5,8 @@
 wall:
   tilt:                     # from vertical, 20 deg
     {value: 0.3490658503988659, unit: rad, source: 'paper: wall tilted 20 deg from vertical'}
+  yaw:                      # wall +x from world +x about world z, 0 deg
+    {value: 0.0, unit: rad, source: 'lab convention: mocap world x set along the wall; calibrate_wall measures it'}
   origin:                   # wall-frame origin in the mocap world frame (x, y, z)
     {value: [0.0, 0.0, 0.0], unit: m, source: 'lab convention: mocap world origin set at the wall origin; measure and overlay for another set-up'}
 

@@ -44,11 +44,15 @@ def moving_transforms(model: UrdfModel, positions: dict[str, float],
 
 
 def wall_in_world(wall: Wall) -> FrameTransform:
-    """Return ``world -> wall``: the rotation by pi/2 - tilt about world x (docs/frames.md)."""
+    """Return ``world -> wall``: pi/2 - tilt about world x, then yaw about world z.
+
+    The quaternion is q_z(yaw) q_x(pi/2 - tilt) (docs/frames.md#wall-in-world).
+    """
     half = 0.5 * (0.5 * math.pi - wall.tilt)
+    sx, cx = math.sin(half), math.cos(half)
+    sz, cz = math.sin(0.5 * wall.yaw), math.cos(0.5 * wall.yaw)
     return FrameTransform(names.FRAME_WORLD, names.FRAME_WALL,
-                          Transform(tuple(wall.origin), (math.sin(half), 0.0, 0.0,
-                                                         math.cos(half))))
+                          Transform(tuple(wall.origin), (cz * sx, sz * sx, cx * sz, cz * cx)))
 
 
 def head_in_wall(x: float, y: float, heading: float, frame: str = names.FRAME_BASE,

@@ -1,6 +1,7 @@
 # Defaults of trident_mocap/mocap_node (SI units; the same values are declared in the node).
-# wall_tilt, wall_origin, total_mass and k_t default to trident_description's robot.yaml and
-# wall.yaml (the installed motor's k_T); set them here only to override.
+# wall_tilt, wall_yaw, wall_origin, total_mass and k_t default to trident_description's
+# robot.yaml and wall.yaml (the installed motor's k_T), or to wall_file's wall (a calibrate_wall
+# output); set them here only to override.
 mocap_node:
   ros__parameters:
     input_type: markers          # markers (MarkerSet) | pose (PoseStamped) | transform (TransformStamped)

@@ -279,3 +279,57 @@ def test_motor_work_from_joint_states_and_currents(rig) -> None:
     for msg in r.jumps:
         assert msg.motor_work == pytest.approx(2 * 0.1 * 0.5 * 2.0 * msg.duration, rel=1e-6)
         assert msg.efficiency == pytest.approx(0.162 * 9.81 * msg.apex_rise / msg.motor_work)
+
+
+WALL_FILE = """wall:
+  tilt: {value: 0.30194196, unit: rad, source: 'calibrate_wall test'}
+  yaw: {value: -0.0733038, unit: rad, source: 'calibrate_wall test'}
+  origin: {value: [0.512, 1.734, 0.061], unit: m, source: 'calibrate_wall test'}
+"""
+
+
+def test_a_calibrated_wall_file_maps_the_markers_and_sets_the_static_tf(rig, tmp_path) -> None:
+    from tf2_msgs.msg import TFMessage
+
+    path = tmp_path / 'lab_wall.yaml'
+    path.write_text(WALL_FILE)
+    tilt, yaw, origin = 0.30194196, -0.0733038, (0.512, 1.734, 0.061)
+    t, head, theta, truth = _capture(4)
+    r = rig(use_telemetry=False, wall_file=str(path))
+    assert (r.node.marker_config.alpha, r.node.marker_config.yaw,
+            r.node.marker_config.origin) == (tilt, yaw, origin)
+    static = []
+    r.peer.create_subscription(TFMessage, names.TF_STATIC, static.append, qos.TF_STATIC)
+    assert r.spin(r.executor, lambda: static, 5.0)
+    q = static[0].transforms[0].transform.rotation
+    x, y, z, w = q.x, q.y, q.z, q.w
+    rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                    [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                    [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    np.testing.assert_allclose(rot, wall_rotation(tilt, yaw), atol=1e-12)
+    tr = static[0].transforms[0].transform.translation
+    assert (tr.x, tr.y, tr.z) == origin
+    pub = r.publisher(MarkerSet, names.MOCAP_MARKERS)
+    msgs = _marker_msgs(t, head, theta)
+    world = contract_markers(head, theta, alpha=tilt, yaw=yaw, origin=origin)
+    for i, msg in enumerate(msgs):  # the same robot on the calibrated wall
+        msg.positions = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in world[i]]
+    r.pump(pub, msgs)
+    _check_jumps(r, truth)
+    assert r.spin(r.executor, lambda: len(r.poses) == len(t), 3.0)
+    assert r.poses[7].pose.position.x == pytest.approx(head[7, 0], abs=1e-9)
+    assert r.poses[7].pose.position.y == pytest.approx(head[7, 1], abs=1e-9)
+
+
+def test_an_unusable_wall_file_stops_the_node_at_start_naming_it(rclpy_context, tmp_path):
+    from trident_common_ros.parameters import ParameterError
+
+    path = tmp_path / 'lab_wall.yaml'
+    path.write_text(WALL_FILE.replace('unit: rad, source', 'unit: deg, source', 1))
+    with pytest.raises(ParameterError, match=r"wall_file: wall\.tilt: unit 'deg', expected "
+                       r"'rad' \(.*lab_wall\.yaml\)"):
+        MocapNode(context=rclpy_context, parameter_overrides=[
+            Parameter('wall_file', value=str(path))])
+    with pytest.raises(ParameterError, match=r'wall_file: cannot read robot file .*absent'):
+        MocapNode(context=rclpy_context, parameter_overrides=[
+            Parameter('wall_file', value=str(tmp_path / 'absent.yaml'))])

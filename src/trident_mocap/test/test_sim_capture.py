@@ -410,3 +410,49 @@ def test_bag_without_mocap_topics_is_refused(tmp_path) -> None:
                               typestore=ts)
     with pytest.raises(BagError, match='neither /trident/mocap/markers nor /trident/head_pose'):
         read_bag_capture(bag, MarkerConfig())
+
+
+def test_a_calibrated_wall_file_replaces_the_hand_typed_origin(recording, tmp_path) -> None:
+    """A climb on a wall turned 3 deg in the Vicon world, tilted 18 deg: calibrate_wall from a
+    capture of the wall markers, then analyze --wall gives the sim's jumps."""
+    from trident_mocap.calibrate_wall_cli import main as calibrate_main
+
+    tilt, yaw, origin = math.radians(18.0), math.radians(3.0), np.array([0.9, 2.1, 0.05])
+    wall_markers = {'wall_origin': (0.0, 0.0), 'wall_x': (0.6, 0.0), 'wall_y': (0.0, 0.7)}
+    rng = np.random.default_rng(3)
+    flat = np.array([(*p, 0.0) for p in wall_markers.values()])
+    world = np.stack([flat @ _rotation(tilt, yaw).T + origin] * 100) + rng.normal(
+        0.0, 2e-4, (100, 3, 3))
+    capture = tmp_path / 'wall.csv'
+    write_nexus(capture, NexusTrajectories(RATE, np.arange(100), np.zeros(100, int),
+                                           list(wall_markers), world / MM, subject='Wall'))
+    wall_file = tmp_path / 'lab_wall.yaml'
+    assert calibrate_main(['--nexus', str(capture), '--out', str(wall_file)]) == 0
+    head = contract_markers(recording.head, recording.theta1, alpha=tilt, yaw=yaw,
+                            origin=origin) / MM
+    n = len(recording.t)
+    climb = tmp_path / 'climb.csv'
+    write_nexus(climb, NexusTrajectories(RATE, np.arange(n), np.zeros(n, int),
+                                         list(names.HEAD_MARKERS), head, subject='Trident'))
+    out = tmp_path / 'out'
+    assert analyze_main([str(climb), '--wall', str(wall_file), '--out', str(out),
+                         '--no-plots', '--no-telemetry']) == 0
+    with open(out / 'jumps.csv') as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(recording.climb.jumps)
+    for row, ref in zip(rows, recording.climb.jumps, strict=True):
+        assert float(row['apex_rise_m']) == pytest.approx(ref.apex_dy, abs=1 * MM)
+        assert float(row['lateral_displacement_m']) == pytest.approx(ref.apex_dx, abs=1 * MM)
+        assert float(row['net_rise_m']) == pytest.approx(ref.net_dy, abs=1 * MM)
+        start = float(row['liftoff_time_s']) - 1.0 / RATE  # in stance: where on the wall,
+        # what the calibrated origin and yaw decide (the rises above are differences)
+        for k, axis in enumerate(('start_x_m', 'start_y_m')):
+            expected = np.interp(start, recording.t, recording.head[:, k])
+            assert float(row[axis]) == pytest.approx(expected, abs=1 * MM)
+
+
+def _rotation(tilt: float, yaw: float) -> np.ndarray:
+    """The wall axes in world for tilt and yaw (docs/frames.md#wall-in-world), by hand."""
+    s, c, cy, sy = math.sin(tilt), math.cos(tilt), math.cos(yaw), math.sin(yaw)
+    return np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]]) @ np.array(
+        [[1.0, 0.0, 0.0], [0.0, s, -c], [0.0, c, s]])

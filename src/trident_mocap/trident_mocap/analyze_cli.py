@@ -1,4 +1,8 @@
-"""``ros2 run trident_mocap analyze <nexus.csv | bag directory> [--out DIR]``.
+"""``ros2 run trident_mocap analyze <nexus.csv | bag directory> [--out DIR] [--wall FILE]``.
+
+The wall (tilt, yaw, origin in the mocap world) is the packaged wall.yaml's, or ``--wall FILE``'s
+(what ``calibrate_wall`` writes); ``--wall-tilt-deg``, ``--wall-yaw-deg`` and ``--origin``
+override single values.
 
 A Nexus file without bag telemetry gets its motor work from the Devices section's analog
 channels: ``--current-channels I1 I2 --current-scale A_PER_V --angle-channels G1 G2``.
@@ -13,7 +17,7 @@ import math
 import pathlib
 import sys
 
-from trident_common.frames import WALL_TILT
+from trident_common.robot import RobotFileError, default_robot, load_wall
 from trident_mocap.analysis import Capture, analyze, capture_from_nexus, telemetry_from_devices
 from trident_mocap.bagio import BagError, read_bag_capture
 from trident_mocap.markers import MarkerConfig, MarkerError
@@ -33,10 +37,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help='output directory (default: <input stem>_analysis next to the input)')
     p.add_argument('--units', choices=('m', 'mm'), default='m',
                    help='marker units of a bag (a Nexus file says its own)')
-    p.add_argument('--wall-tilt-deg', type=float, default=math.degrees(WALL_TILT),
-                   help='wall tilt from vertical [deg]')
-    p.add_argument('--origin', type=float, nargs=3, default=(0.0, 0.0, 0.0),
-                   metavar=('X', 'Y', 'Z'), help='wall origin in the mocap world frame [m]')
+    p.add_argument('--wall', type=pathlib.Path, default=None, metavar='FILE',
+                   help="a wall file (wall.yaml's format, e.g. from calibrate_wall); default: "
+                   'the packaged wall.yaml')
+    p.add_argument('--wall-tilt-deg', type=float, default=None,
+                   help='wall tilt from vertical [deg] (default: the wall file)')
+    p.add_argument('--wall-yaw-deg', type=float, default=None,
+                   help='wall +x from world +x about world z [deg] (default: the wall file)')
+    p.add_argument('--origin', type=float, nargs=3, default=None,
+                   metavar=('X', 'Y', 'Z'),
+                   help='wall origin in the mocap world frame [m] (default: the wall file)')
     p.add_argument('--head-markers', nargs='+', default=list(MarkerConfig().head_markers),
                    help='marker labels whose centroid is the head point')
     p.add_argument('--heading-markers', nargs=2, default=list(MarkerConfig().heading_markers),
@@ -97,8 +107,12 @@ def main(argv: list[str] | None = None) -> int:
     """Run the analysis; return the exit code (2 on bad input)."""
     args = build_parser().parse_args(argv)
     try:
-        config = MarkerConfig(units=args.units, alpha=math.radians(args.wall_tilt_deg),
-                              origin=tuple(args.origin), head_markers=tuple(args.head_markers),
+        wall = default_robot().wall if args.wall is None else load_wall(args.wall)
+        alpha = wall.tilt if args.wall_tilt_deg is None else math.radians(args.wall_tilt_deg)
+        yaw = wall.yaw if args.wall_yaw_deg is None else math.radians(args.wall_yaw_deg)
+        origin = wall.origin if args.origin is None else tuple(args.origin)
+        config = MarkerConfig(units=args.units, alpha=alpha, yaw=yaw, origin=origin,
+                              head_markers=tuple(args.head_markers),
                               heading_markers=tuple(args.heading_markers),
                               max_gap=args.max_gap, min_markers=args.min_markers)
         params = MetricsParams(total_mass=args.total_mass, k_t=args.k_t,
@@ -108,7 +122,8 @@ def main(argv: list[str] | None = None) -> int:
         if align == 'auto':
             align = 'start' if capture.telemetry is not None else 'liftoff'
         analysis = analyze(capture, params, bin_width=args.bin_width, align=align)
-    except (NexusFormatError, MarkerError, MetricsError, BagError, OSError) as exc:
+    except (NexusFormatError, MarkerError, MetricsError, BagError, RobotFileError,
+            OSError) as exc:
         print(f'analyze: error: {exc}', file=sys.stderr)
         return 2
     out = args.out or args.input.parent / f'{args.input.stem}_analysis'

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from trident_common.frames import WALL_ORIGIN, WALL_TILT, wall_to_world, world_to_wall
+from trident_common.frames import WALL_ORIGIN, WALL_TILT, WALL_YAW, wall_to_world, world_to_wall
 from trident_common.names import HEAD_MARKERS
 
 UNIT_SCALE = {'m': 1.0, 'mm': 1e-3}  # input unit -> metres
@@ -41,6 +41,7 @@ class MarkerConfig:
     units: str = 'm'  # unit of the input positions: 'm' or 'mm'
     alpha: float = WALL_TILT  # [rad] wall tilt from vertical
     origin: tuple[float, float, float] = WALL_ORIGIN  # [m] wall origin in world
+    yaw: float = WALL_YAW  # [rad] wall +x from world +x about world z
     head_markers: tuple[str, ...] = HEAD_MARKERS  # head point = centroid of these (+ offset)
     # [m] head point relative to the centroid (or rigid-body origin), in the head's body frame:
     # along the heading axis, across it (wall plane) and out of the wall.
@@ -239,7 +240,7 @@ def head_from_markers(positions: np.ndarray, names: Sequence[str], config: Marke
     p = to_metres(clean_positions(p), config.units)
     if config.check_units:
         check_units(p, config.units, p[:, head_idx])
-    wall = world_to_wall(p, config.alpha, np.asarray(config.origin))
+    wall = world_to_wall(p, config.alpha, np.asarray(config.origin), config.yaw)
     cluster = wall[:, head_idx, :2]
     centroid = cluster.mean(axis=1)  # NaN if any head marker is missing
     d = wall[:, front, :2] - wall[:, back, :2]
@@ -257,7 +258,7 @@ def head_from_markers(positions: np.ndarray, names: Sequence[str], config: Marke
 
 def contract_markers(head_xy: np.ndarray, theta1: np.ndarray, *, alpha: float = WALL_TILT,
                      origin: Sequence[float] = (0.0, 0.0, 0.0), spacing: float = 0.02,
-                     height: float = 0.015) -> np.ndarray:
+                     height: float = 0.015, yaw: float = WALL_YAW) -> np.ndarray:
     """Return (N, 4, 3) world positions [m] of head1..head4 in the docs/contract.md#markers layout.
 
     head1/head2 = P1 +- ``spacing`` along link 1 (angle ``theta1``), head3/head4 = P1 +-
@@ -272,7 +273,7 @@ def contract_markers(head_xy: np.ndarray, theta1: np.ndarray, *, alpha: float = 
     for k, d in enumerate((spacing * e, -spacing * e, spacing * nrm, -spacing * nrm)):
         wall[:, k, :2] = p + d
     wall[:, :, 2] = height
-    return wall_to_world(wall, alpha, np.asarray(origin, dtype=float))
+    return wall_to_world(wall, alpha, np.asarray(origin, dtype=float), yaw)
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
@@ -303,8 +304,8 @@ def head_from_poses(positions: np.ndarray, quats: np.ndarray, config: MarkerConf
     rot = quat_to_matrix(q)  # body -> world
     head_world = p + rot @ np.asarray(config.head_offset, dtype=float)
     origin = np.asarray(config.origin)
-    head = world_to_wall(head_world, config.alpha, origin)[:, :2]
-    axis = world_to_wall(rot[:, :, 0], config.alpha)  # body x axis, a direction: no origin
+    head = world_to_wall(head_world, config.alpha, origin, config.yaw)[:, :2]
+    axis = world_to_wall(rot[:, :, 0], config.alpha, yaw=config.yaw)  # a direction: no origin
     return head, np.arctan2(axis[:, 1], axis[:, 0])
 
 

@@ -1,7 +1,9 @@
 """Live mocap ingestion: head pose in the wall frame, per-jump metrics and diagnostics.
 
 Also TF: ``world -> wall`` on ``/tf_static`` (the wall this node maps the mocap data with) and
-``wall -> <frame_prefix>head`` on ``/tf`` with the stamp of each head pose.
+``wall -> <frame_prefix>head`` on ``/tf`` with the stamp of each head pose. The wall comes from
+the packaged wall.yaml, or from ``wall_file`` (what ``calibrate_wall`` writes); ``wall_tilt``,
+``wall_yaw`` and ``wall_origin`` given as parameters override it.
 """
 from __future__ import annotations
 
@@ -25,8 +27,8 @@ from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
 from trident_common import names
-from trident_common.frames import WALL_ORIGIN, WALL_TILT
-from trident_common.robot import Wall
+from trident_common.frames import WALL_ORIGIN, WALL_TILT, WALL_YAW
+from trident_common.robot import RobotFileError, Wall, load_wall
 from trident_common_ros import qos
 from trident_common_ros.convert import stamp_from_seconds
 from trident_common_ros.parameters import ParameterError, declare_parameters
@@ -85,7 +87,10 @@ PARAMETERS: dict[str, tuple[Any, str, dict[str, Any]]] = {
     'expected_rate': (100.0, '[Hz] expected mocap frame rate (diagnostics; frame numbers of '
                       'pose inputs)', _range(1.0, 10000.0)),
     'units': ('m', 'length unit of the input positions: m or mm', {}),
+    'wall_file': ('', "a wall file (wall.yaml's format, e.g. from calibrate_wall) for the "
+                  "wall_* defaults; '' = the packaged wall.yaml", {'read_only': True}),
     'wall_tilt': (WALL_TILT, '[rad] wall tilt from vertical', _range(0.0, 1.5)),
+    'wall_yaw': (WALL_YAW, '[rad] wall +x from world +x about world z', _range(-math.pi, math.pi)),
     'wall_origin': (list(WALL_ORIGIN), '[m] wall origin in the mocap world frame (x, y, z)', {}),
     'frame_prefix': ('', "prefix of this robot's frame ids, e.g. 'r1/' (wall -> r1/head)",
                      {'read_only': True}),
@@ -124,7 +129,7 @@ def _configs(values: dict[str, Any]) -> tuple[MarkerConfig, MetricsParams]:
         if len(values[key]) != 3 or not all(map(math.isfinite, values[key])):
             raise MarkerError(f'{key} {list(values[key])}: expected 3 finite numbers [m]')
     marker = MarkerConfig(units=values['units'], alpha=values['wall_tilt'],
-                          origin=tuple(values['wall_origin']),
+                          origin=tuple(values['wall_origin']), yaw=values['wall_yaw'],
                           head_markers=tuple(values['head_markers']),
                           head_offset=tuple(values['head_offset']),
                           heading_markers=tuple(values['heading_markers']),
@@ -156,9 +161,18 @@ class MocapNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('mocap_node', **kwargs)
-        self._values = declare_parameters(self, {
-            name: (default, ParameterDescriptor(description=text, **extra))
-            for name, (default, text, extra) in PARAMETERS.items()})
+        table = {name: (default, ParameterDescriptor(description=text, **extra))
+                 for name, (default, text, extra) in PARAMETERS.items()}
+        wall_file = declare_parameters(self, {'wall_file': table.pop('wall_file')})['wall_file']
+        if wall_file:  # the file's wall becomes the default of the wall_* parameters
+            try:
+                wall = load_wall(wall_file)
+            except RobotFileError as err:
+                raise ParameterError(f'wall_file: {err}') from None
+            for name, value in (('wall_tilt', wall.tilt), ('wall_yaw', wall.yaw),
+                                ('wall_origin', list(wall.origin))):
+                table[name] = (value, table[name][1])
+        self._values = {'wall_file': wall_file, **declare_parameters(self, table)}
         self.frame_prefix = check_frame_prefix(self._values['frame_prefix'])
         try:
             self.marker_config, self.metrics_params = _configs(self._values)
@@ -211,12 +225,13 @@ class MocapNode(Node):
         self.analyzer.params = metrics
         self.analyzer.max_gap = marker.max_gap
         self.monitor.expected_rate = values['expected_rate']
-        if {p.name for p in params} & {'wall_tilt', 'wall_origin'}:
+        if {p.name for p in params} & {'wall_tilt', 'wall_yaw', 'wall_origin'}:
             self._publish_wall()
         return SetParametersResult(successful=True)
 
     def _publish_wall(self) -> None:
-        wall = Wall(self.marker_config.alpha, tuple(self.marker_config.origin))
+        wall = Wall(self.marker_config.alpha, tuple(self.marker_config.origin),
+                    self.marker_config.yaw)
         self.tf_static_pub.publish(tf_message([wall_in_world(wall)],
                                               self.get_clock().now().to_msg()))
 

@@ -1,7 +1,7 @@
 # trident_sim sim_node defaults (SI units; angles in rad, degrees only in these comments).
 # The robot itself (masses, lengths, drag, motor) comes from trident_description's robot.yaml
-# (params_file: an overlay onto it). motor, kp, kd, wall_tilt and wall_origin are not repeated:
-# their defaults are the robot file's and wall.yaml's; set them here to override.
+# (params_file: an overlay onto it). motor, kp, kd and wall_tilt, wall_yaw, wall_origin are not
+# repeated: their defaults are the robot file's and wall.yaml's; set them here to override.
 sim_node:
   ros__parameters:
     params_file: ''                # robot-file overlay; '' = the packaged robot

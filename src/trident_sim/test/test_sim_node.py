@@ -285,7 +285,8 @@ def test_config_yaml_defaults_equal_the_declared_parameter_defaults(rclpy_contex
     values = yaml.safe_load(config.read_text())['sim_node']['ros__parameters']
     robot = default_robot()
     from_robot_file = {'motor': robot.motor, 'kp': robot.kp, 'kd': robot.kd,
-                       'wall_tilt': robot.wall.tilt, 'wall_origin': list(robot.wall.origin)}
+                       'wall_tilt': robot.wall.tilt, 'wall_yaw': robot.wall.yaw,
+                       'wall_origin': list(robot.wall.origin)}
     node = SimNode(context=rclpy_context)
     try:
         declared = set(node._parameters) - {'use_sim_time', 'start_type_description_service'}

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from trident_common.frames import WALL_ORIGIN, WALL_TILT, wall_rotation
+from trident_common.frames import WALL_ORIGIN, WALL_TILT, WALL_YAW, wall_rotation
 from trident_common.robot import default_robot
 
 _LAYOUT = default_robot().markers
@@ -47,6 +47,7 @@ class MarkerConfig:
     # (0 = never), as it does for a few hundred ms during a jump in the lab.
     dropout_period: float = 0.0
     dropout_duration: float = 0.0
+    yaw: float = WALL_YAW  # [rad] wall +x from world +x about world z
 
     def __post_init__(self) -> None:
         for name in ('noise', 'latency', 'dropout_period', 'dropout_duration'):
@@ -79,7 +80,7 @@ class MarkerSource:
         self.pending: deque[MarkerFrame] = deque()
         self.dropped = 0
         # The shared wall->world transform, unpacked once: capture runs at 100 Hz in the node.
-        self._rot = wall_rotation(config.alpha).tolist()
+        self._rot = wall_rotation(config.alpha, config.yaw).tolist()
         self._origin = [float(v) for v in config.origin]
 
     def capture(self, t: float, head: tuple[float, float], theta1: float) -> None:

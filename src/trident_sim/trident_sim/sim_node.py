@@ -24,7 +24,7 @@ from std_srvs.srv import SetBool, Trigger
 from tf2_msgs.msg import TFMessage
 
 from trident_common import names
-from trident_common.frames import WALL_ORIGIN, WALL_TILT
+from trident_common.frames import WALL_ORIGIN, WALL_TILT, WALL_YAW
 from trident_common.robot import default_robot
 from trident_common_ros import qos
 from trident_common_ros.claim import TOKEN_PARAMETER, publish_claim
@@ -143,6 +143,8 @@ class SimNode(Node):
                 description='starting joint angles [gamma1, gamma2] [rad]', read_only=True)),
             ('wall_tilt', WALL_TILT, _range('wall tilt from vertical [rad] (20 deg)', 0.0,
                                             math.pi / 2 - 1e-3, read_only=True)),
+            ('wall_yaw', WALL_YAW, _range('wall +x from world +x about world z [rad]', -math.pi,
+                                          math.pi, read_only=True)),
             ('wall_origin', list(WALL_ORIGIN), ParameterDescriptor(
                 description='wall-frame origin in the mocap world frame [x, y, z] [m]',
                 read_only=True)),
@@ -179,7 +181,8 @@ class SimNode(Node):
                             v('marker_occlusion_rate'), g('wall_tilt').value,
                             tuple(g('wall_origin').value), g('random_seed').value,
                             dropout_period=v('marker_dropout_period'),
-                            dropout_duration=v('marker_dropout_duration'))
+                            dropout_duration=v('marker_dropout_duration'),
+                            yaw=g('wall_yaw').value)
 
     def _validate_parameters(self, params: list[Parameter]) -> SetParametersResult:
         changes = {p.name: p.value for p in params}
