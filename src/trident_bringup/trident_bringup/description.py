@@ -20,7 +20,7 @@ from trident_common import names
 
 BRINGUP_PACKAGE = 'trident_bringup'
 BRINGUP_CONFIG = 'trident.yaml'  # bringup-level parameters, keyed by node name
-DEFAULT_PORT = '/dev/serial/by-id/*Teensy*'  # glob, as the driver's own default
+DEFAULT_PORT = names.ROBOT_PORT  # the udev rule's /dev/trident (trident_driver/udev)
 EMULATOR_PORT = '/tmp/trident_emulator_tty'  # symlink the emulator creates to its pty (stem)
 
 

@@ -43,6 +43,10 @@ ESTOP = 'trident/estop'
 # Actions
 STEER = 'trident/steer'
 
+# The robot's serial port: the symlink trident_driver's udev rule (udev/49-trident.rules) gives
+# the Teensy, the default of every robot launch.
+ROBOT_PORT = '/dev/trident'
+
 # Joints (sensor_msgs/JointState.name) and frames
 JOINT_NAMES = ('joint1', 'joint2')
 FRAME_WALL = 'wall'

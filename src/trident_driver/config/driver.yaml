@@ -2,7 +2,7 @@
 # default to trident_description's robot.yaml (installed motor); set them here to override.
 driver_node:
   ros__parameters:
-    port: /dev/serial/by-id/*Teensy*   # path or glob; first sorted match
+    port: /dev/trident                 # path or glob (first sorted match); udev/49-trident.rules
     baudrate: 115200                   # ignored by USB CDC; used by UART/BLE bridges
     telemetry_rate: 200.0              # [Hz], 1..1000, one JointState per TELEMETRY frame
     link_timeout: 0.5                  # [s] without a valid frame -> link lost

@@ -9,6 +9,8 @@ from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from trident_common import names
+
 
 def generate_launch_description() -> LaunchDescription:
     """Return the driver launch description."""
@@ -16,9 +18,9 @@ def generate_launch_description() -> LaunchDescription:
                           'driver.yaml')
     port = LaunchConfiguration('port')
     return LaunchDescription([
-        DeclareLaunchArgument('port', default_value='/dev/serial/by-id/*Teensy*',
+        DeclareLaunchArgument('port', default_value=names.ROBOT_PORT,
                               description='serial port of the Teensy (path or glob, first '
-                              'sorted match)'),
+                              'sorted match); /dev/trident is the udev rule\'s symlink'),
         DeclareLaunchArgument('telemetry_rate', default_value='200.0',
                               description='firmware TELEMETRY rate [Hz], 1..1000; one '
                               'JointState and MotorState per frame'),
