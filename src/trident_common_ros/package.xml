@@ -17,6 +17,8 @@
   <exec_depend>rcl</exec_depend>
   <exec_depend>rcutils</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- launch_access.py: the access arguments of the launch files (apt ROS has launch) -->
+  <exec_depend>launch</exec_depend>
 
   <test_depend>geometry_msgs</test_depend>
   <test_depend>sensor_msgs</test_depend>

@@ -1,7 +1,9 @@
 """Start the Trident node set: ``ros2 launch trident_bringup trident.launch.py backend:=sim``.
 
 The nodes and their parameters come from :mod:`trident_bringup.description`, the same
-description ``ros2 run trident_bringup bringup`` uses, so both start identical node sets.
+description ``ros2 run trident_bringup bringup`` uses, so both start identical node sets, in the
+same ROS environment (``discovery_range`` LOCALHOST by default, ``static_peers``, ``enclave``,
+``keystore``: docs/contract.md#who-can-command-the-robot).
 """
 from __future__ import annotations
 
@@ -12,6 +14,7 @@ from launch_ros.actions import Node
 
 from trident_bringup.description import LAUNCH_ARGUMENTS, BringupOptions, NodeSpec, describe
 from trident_bringup.launcher import command_line
+from trident_common_ros.launch_access import environment_actions
 
 
 def spec_action(spec: NodeSpec) -> Node | ExecuteProcess:
@@ -24,9 +27,12 @@ def spec_action(spec: NodeSpec) -> Node | ExecuteProcess:
                 arguments=list(spec.arguments), output='screen')
 
 
-def _nodes(context: LaunchContext) -> list[Node | ExecuteProcess]:
+def _nodes(context: LaunchContext) -> list:
     values = {a.name: LaunchConfiguration(a.name).perform(context) for a in LAUNCH_ARGUMENTS}
-    return [spec_action(spec) for spec in describe(BringupOptions.from_strings(values))]
+    options = BringupOptions.from_strings(values)
+    # the environment first: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless told otherwise
+    return [*environment_actions(options.access),
+            *(spec_action(spec) for spec in describe(options))]
 
 
 def generate_launch_description() -> LaunchDescription:

@@ -159,6 +159,7 @@ def _fake_launch_modules(monkeypatch) -> None:
     actions.DeclareLaunchArgument = type('DeclareLaunchArgument', (_Action,), {})
     actions.ExecuteProcess = type('ExecuteProcess', (_Action,), {})
     actions.OpaqueFunction = type('OpaqueFunction', (_Action,), {})
+    actions.SetEnvironmentVariable = type('SetEnvironmentVariable', (_Action,), {})
     substitutions = types.ModuleType('launch.substitutions')
     substitutions.LaunchConfiguration = _Configuration
     launch_ros = types.ModuleType('launch_ros')
@@ -168,6 +169,7 @@ def _fake_launch_modules(monkeypatch) -> None:
                          ('launch.substitutions', substitutions), ('launch_ros', launch_ros),
                          ('launch_ros.actions', ros_actions)):
         monkeypatch.setitem(sys.modules, name, module)
+    monkeypatch.delitem(sys.modules, 'trident_common_ros.launch_access', raising=False)
 
 
 def test_launch_file_declares_the_bringup_flags_and_starts_their_node_set(monkeypatch):
@@ -185,18 +187,20 @@ def test_launch_file_declares_the_bringup_flags_and_starts_their_node_set(monkey
     declared = [(e.args[0], e.kwargs['default_value']) for e in entities[:-1]]
     assert declared == [('backend', 'sim'), ('port', ''), ('record', 'false'), ('bag', ''),
                         ('real_time_factor', '1.0'), ('telemetry_rate', '200.0'),
-                        ('config', ''), ('namespace', '')]
+                        ('config', ''), ('namespace', ''), ('discovery_range', 'LOCALHOST'),
+                        ('static_peers', ''), ('enclave', ''), ('keystore', '')]
     assert all(e.kwargs['description'] for e in entities[:-1])
     context = {name: default for name, default in declared}
     context.update(backend='emulator', record='true')
     started = entities[-1].kwargs['function'](context)
     kinds = [(type(a).__name__, a.kwargs.get('executable') or a.kwargs.get('name'))
              for a in started]
-    assert kinds == [('Node', 'record'), ('ExecuteProcess', 'teensy_emulator'),
+    assert kinds == [('SetEnvironmentVariable', None),  # LOCALHOST: test_robot_access.py
+                     ('Node', 'record'), ('ExecuteProcess', 'teensy_emulator'),
                      ('Node', 'driver_node'), ('Node', 'state_publisher'), ('Node', 'visualizer'),
                      ('Node', 'mocap_node'), ('Node', 'gait_node')]
     # the installed executable itself: `ros2 run` would not pass SIGTERM on to it (orphaned)
-    cmd = started[1].kwargs['cmd']
+    cmd = started[2].kwargs['cmd']
     assert cmd[0] == sys.executable and cmd[1].endswith(
         'trident_emulator/lib/trident_emulator/teensy_emulator')
 
@@ -205,7 +209,7 @@ def test_launch_file_declares_the_bringup_flags_and_starts_their_node_set(monkey
                     reason='launch / launch_ros are not installed (PyPI wheels only)')
 def test_launch_file_builds_the_described_nodes():
     from launch import LaunchContext
-    from launch.actions import OpaqueFunction
+    from launch.actions import OpaqueFunction, SetEnvironmentVariable
 
     spec = importlib.util.spec_from_file_location('trident_launch', LAUNCH_FILE)
     module = importlib.util.module_from_spec(spec)
@@ -217,7 +221,7 @@ def test_launch_file_builds_the_described_nodes():
             action.visit(context)
     context.launch_configurations['backend'] = 'emulator'
     opaque = [a for a in ld.entities if isinstance(a, OpaqueFunction)][0]
-    actions = opaque.execute(context)
+    actions = [a for a in opaque.execute(context) if not isinstance(a, SetEnvironmentVariable)]
     expected = describe(BringupOptions(backend=Backend.EMULATOR))
     assert len(actions) == len(expected)
     names = [getattr(a, 'node_executable', None) or a.name for a in actions]

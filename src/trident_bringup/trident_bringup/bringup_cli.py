@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
+import os
 import pathlib
 import signal
 import sys
@@ -26,7 +27,7 @@ from trident_bringup.description import (
     published_topics,
     with_backend_token,
 )
-from trident_bringup.launcher import Bringup, LaunchError
+from trident_bringup.launcher import Bringup, LaunchError, child_environment
 from trident_bringup.lifecycle import LifecycleError, change_state, managed
 from trident_bringup.motors import MotorCommandError, set_motors
 from trident_bringup.readiness import wait_for_subscriber
@@ -138,6 +139,9 @@ def main(args: list[str] | None = None) -> int:
         print(f'bringup: {exc}', file=sys.stderr)
         return 2
     ns = options.ros_namespace
+    # our own checks and calls reach what the nodes reach, no more (LOCALHOST by default)
+    environment = child_environment(options.access)
+    os.environ.update(environment)
     claim = HostClaim(ns)  # held until this process ends (the kernel drops it on any exit)
     try:
         claim.acquire()
@@ -151,7 +155,7 @@ def main(args: list[str] | None = None) -> int:
     peers = PeerCheck(ns)  # first: its discovery window starts before any process
     bringup = Bringup(with_backend_token(specs, peers.token), log_dir=args_ns.log_dir,
                       disable_motors=lambda: take_down(lifecycle_nodes, ns),
-                      report=lambda text: print(text, flush=True))
+                      report=lambda text: print(text, flush=True), environment=environment)
     try:
         return _run(bringup, peers, lifecycle_nodes, options, args_ns.record, stop)
     finally:

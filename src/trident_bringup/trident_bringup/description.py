@@ -17,6 +17,7 @@ import pathlib
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
 from trident_common import names
+from trident_common.ros_access import ACCESS_ARGUMENTS, Access, AccessError
 
 BRINGUP_PACKAGE = 'trident_bringup'
 BRINGUP_CONFIG = 'trident.yaml'  # bringup-level parameters, keyed by node name
@@ -70,6 +71,8 @@ LAUNCH_ARGUMENTS = (
                    f'config/{BRINGUP_CONFIG})'),
     LaunchArgument('namespace', '', 'ROS namespace of the robot (e.g. r1): its nodes, topics, '
                    'services and actions under /r1, its frames prefixed r1/'),
+    # who can reach the nodes (docs/contract.md#who-can-command-the-robot)
+    *(LaunchArgument(a.name, a.default, a.description) for a in ACCESS_ARGUMENTS),
 )
 
 
@@ -141,6 +144,7 @@ class BringupOptions:
     telemetry_rate: float = 200.0
     config: str = ''
     namespace: str = ''
+    access: Access = Access()  # discovery range, static peers, SROS2 enclave of the nodes
 
     @classmethod
     def from_strings(cls, values: Mapping[str, str]) -> BringupOptions:
@@ -167,9 +171,13 @@ class BringupOptions:
                 floats[name] = float(merged[name])
             except ValueError:
                 raise DescriptionError(f'{name} {merged[name]!r} is not a number') from None
+        try:
+            access = Access.from_strings(merged)
+        except AccessError as exc:
+            raise DescriptionError(str(exc)) from None
         return cls(backend=backend, port=merged['port'], record=record in ('true', '1'),
                    bag=merged['bag'], config=merged['config'], namespace=merged['namespace'],
-                   **floats)
+                   access=access, **floats)
 
     def __post_init__(self) -> None:
         if self.real_time_factor < 0.0:

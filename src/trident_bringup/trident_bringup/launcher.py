@@ -1,7 +1,7 @@
 """Run the described node set as separate processes; stop it motors-first (no rclpy here)."""
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 import ctypes
 from dataclasses import dataclass
 import os
@@ -14,6 +14,7 @@ import time
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
 from trident_bringup.description import BRINGUP_PACKAGE, NodeSpec
+from trident_common.ros_access import Access
 
 READY_TIMEOUT = 10.0  # [s] for a ready_file (the emulator's pty link) to appear
 STOP_TIMEOUT = 10.0  # [s] per process after SIGINT, before SIGTERM then SIGKILL
@@ -74,12 +75,28 @@ def _is_recorder(run: Running) -> bool:
     return run.spec.package == BRINGUP_PACKAGE and run.spec.executable == 'record'
 
 
+def child_environment(access: Access | None = None,
+                      base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """Return the environment of the bringup's processes: ``base`` (os.environ) with ``access``.
+
+    The default access keeps ROS traffic on this computer
+    (docs/contract.md#who-can-command-the-robot).
+    """
+    base = os.environ if base is None else base
+    return {**base, **(Access() if access is None else access).environment()}
+
+
 class Bringup:
-    """Start ``specs`` in order; :meth:`stop` disables the motors, then stops everything."""
+    """Start ``specs`` in order; :meth:`stop` disables the motors, then stops everything.
+
+    Each process gets ``environment`` (default :func:`child_environment`: LOCALHOST discovery).
+    """
 
     def __init__(self, specs: Sequence[NodeSpec], *, log_dir: pathlib.Path | None = None,
                  disable_motors: Callable[[], str] | None = None,
-                 report: Callable[[str], None] = print) -> None:
+                 report: Callable[[str], None] = print,
+                 environment: Mapping[str, str] | None = None) -> None:
+        self.environment = dict(child_environment() if environment is None else environment)
         self.specs = list(specs)
         self.log_dir = log_dir
         self.disable_motors = disable_motors
@@ -112,7 +129,8 @@ class Bringup:
             out = log_path.open('wb')
         # own session: a terminal Ctrl-C reaches only us, so we choose the shutdown order
         proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT if out else None,
-                                start_new_session=True, preexec_fn=_die_with_bringup)
+                                env=self.environment, start_new_session=True,
+                                preexec_fn=_die_with_bringup)
         if out is not None:
             out.close()
         run = Running(spec, proc, log_path)

@@ -3,7 +3,9 @@
 Uses the stock robot_state_publisher where it is installed (apt ROS 2), with the URDF generated
 from the robot file, else this package's ``state_publisher`` (same topics, same frames); starts
 the ``visualizer`` (MarkerArray). Arguments: ``namespace``, ``frame_prefix``, ``robot_overlays``
-(comma-separated robot-file overlays), ``use_sim_time``.
+(comma-separated robot-file overlays), ``use_sim_time``, and the ROS access arguments
+(``discovery_range``, ``static_peers``, ``enclave``, ``keystore``:
+docs/contract.md#who-can-command-the-robot).
 """
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from trident_common_ros.launch_access import access_entities
 from trident_description.description import load_description
 
 ARGUMENTS = (
@@ -57,6 +60,7 @@ def _nodes(context: LaunchContext) -> list:
 def generate_launch_description() -> LaunchDescription:
     """Declare the arguments; start the state publisher and the visualizer."""
     return LaunchDescription([
+        *access_entities(),  # LOCALHOST unless discovery_range / static_peers say otherwise
         *(DeclareLaunchArgument(n, default_value=d, description=t) for n, d, t in ARGUMENTS),
         OpaqueFunction(function=_nodes),
     ])

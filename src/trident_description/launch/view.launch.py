@@ -16,6 +16,8 @@ from launch.launch_description_sources import PythonLaunchDescriptionSource
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from trident_common_ros.launch_access import access_entities
+
 PACKAGE = 'trident_description'
 FORWARDED = ('namespace', 'frame_prefix', 'robot_overlays', 'use_sim_time')
 
@@ -43,6 +45,7 @@ def _actions(context: LaunchContext) -> list:
 def generate_launch_description() -> LaunchDescription:
     """Declare the arguments; start the description and RViz."""
     return LaunchDescription([
+        *access_entities(),  # RViz and the included description: LOCALHOST by default
         DeclareLaunchArgument('description', default_value='true',
                               description='start robot_description, TF and markers (false '
                               'when a bringup or a bag already provides them)'),

@@ -1,4 +1,9 @@
-"""Start the Trident driver (the emulator backend is trident_bringup's ``backend:=emulator``)."""
+"""Start the Trident driver (the emulator backend is trident_bringup's ``backend:=emulator``).
+
+Arguments: ``port`` (default /dev/trident), ``telemetry_rate``, and who can reach the node:
+``discovery_range`` (LOCALHOST), ``static_peers``, ``enclave``, ``keystore``
+(docs/contract.md#who-can-command-the-robot).
+"""
 from __future__ import annotations
 
 import os
@@ -10,6 +15,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from trident_common import names
+from trident_common_ros.launch_access import access_entities
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -18,9 +24,10 @@ def generate_launch_description() -> LaunchDescription:
                           'driver.yaml')
     port = LaunchConfiguration('port')
     return LaunchDescription([
+        *access_entities(),  # LOCALHOST unless discovery_range / static_peers say otherwise
         DeclareLaunchArgument('port', default_value=names.ROBOT_PORT,
                               description='serial port of the Teensy (path or glob, first '
-                              'sorted match); /dev/trident is the udev rule\'s symlink'),
+                              "sorted match); /dev/trident is the udev rule's symlink"),
         DeclareLaunchArgument('telemetry_rate', default_value='200.0',
                               description='firmware TELEMETRY rate [Hz], 1..1000; one '
                               'JointState and MotorState per frame'),

@@ -13,6 +13,8 @@ from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from trident_common_ros.launch_access import access_entities
+
 
 def generate_launch_description() -> LaunchDescription:
     """Declare the sim_node launch with its YAML defaults and a real_time_factor argument."""
@@ -20,6 +22,7 @@ def generate_launch_description() -> LaunchDescription:
                           'sim_node.yaml')
     rtf = LaunchConfiguration('real_time_factor')
     return LaunchDescription([
+        *access_entities(),  # LOCALHOST unless discovery_range / static_peers say otherwise
         DeclareLaunchArgument('real_time_factor', default_value='1.0',
                               description='1 = real time, 0 = as fast as possible (+ /clock)'),
         Node(package='trident_sim', executable='sim_node', name='sim_node',
