@@ -15,6 +15,7 @@
   <depend>geometry_msgs</depend>
   <depend>std_srvs</depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <depend>trident_common_ros</depend>
   <depend>action_msgs</depend>

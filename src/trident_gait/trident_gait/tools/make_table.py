@@ -15,6 +15,16 @@ spread::
 
     python -m trident_gait.tools.make_table --means-from src/trident_gait/config/\
 displacement_table.yaml --spread uncertainty_out/uncertainty.csv --out table.yaml
+
+``--map`` writes the shaped planner's continuous displacement map instead
+(``config/displacement_map.yaml``, read by :mod:`trident_gait.displacement_map`): one
+``ros2 run trident_sim uncertainty`` Monte Carlo study over the pulse limits (gamma_max x
+|omega_c| x omega_e, :data:`MAP_GRID`) with the robot parameters the model is least sure of
+drawn from :data:`MAP_INTERVALS`; the map's dx/dy are the mean over the robots and dx_std/dy_std
+their standard deviation::
+
+    python -m trident_gait.tools.make_table --map --out src/trident_gait/config/\
+displacement_map.yaml
 """
 from __future__ import annotations
 
@@ -37,6 +47,18 @@ COMMAND = 'python -m trident_gait.tools.make_table --out src/trident_gait/config
 # Grid covering the regimes (50 and 90 deg; 1000 and 2000 deg/s) and CUSTOM's usual range [deg].
 GAMMA = (30.0, 90.0, 20.0)  # min, max, step
 OMEGA = (500.0, 2500.0, 500.0)  # [deg/s]
+
+
+MAP_COMMAND = 'python -m trident_gait.tools.make_table --map --out src/trident_gait/config/' \
+    'displacement_map.yaml'
+# The map's design grid, CLI units (deg, deg/s): up to the joint limit and the 75:1 motor's
+# no-load speed (2460 deg/s); below 25 deg a pulse barely lifts off.
+MAP_GRID = ('gamma_max=25:90:5', 'omega_c=250:2450:200', 'omega_e=600:1200:300')
+# Uniform intervals (CLI units: N, m) of what the model is least sure of: the drag per link
+# (paper: 0.08 N lateral, 0.45 N vertical; +-25 %), and the slip per landing
+# (the robot slips about 5 mm, paper).
+MAP_INTERVALS = ('c_x=0.06:0.10', 'c_y=0.34:0.56', 'slip=0.002:0.008')
+MAP_SAMPLES = 8
 
 
 class SweepCsvError(ValueError):
@@ -139,6 +161,82 @@ def write_table(table: DisplacementTable, out: pathlib.Path, source: str,
     out.write_text(header + yaml.safe_dump(data, default_flow_style=None, sort_keys=False))
 
 
+def map_from_uncertainty(path: pathlib.Path) -> dict[str, object]:
+    """Return the map's fields (axes and (G, W, E) arrays) from an ``uncertainty.csv``.
+
+    :raises SweepCsvError: missing file or column, or not a full gamma x omega_c x omega_e grid.
+    """
+    from trident_sim.studies.uncertainty import read_summary
+
+    try:
+        s = read_summary(path)
+    except FileNotFoundError:
+        raise SweepCsvError(f'uncertainty CSV {path} not found') from None
+    except KeyError as err:
+        raise SweepCsvError(f'uncertainty CSV {path} lacks the column {err}') from None
+    cols = ('gamma_max_rad', 'omega_c_rad_s', 'omega_e_rad_s')
+    axes = [np.unique(s[c].round(9)) for c in cols]
+    shape = tuple(a.size for a in axes)
+    if len(s['gamma_max_rad']) != math.prod(shape):
+        raise SweepCsvError(f'uncertainty CSV {path}: {len(s["gamma_max_rad"])} rows do not '
+                            f'form a {" x ".join(map(str, shape))} grid')
+    index = tuple(np.searchsorted(a, s[c].round(9)) for a, c in zip(axes, cols, strict=True))
+    out: dict[str, object] = {'gamma_max': axes[0].round(6).tolist(),
+                              'omega_c': axes[1].round(6).tolist(),
+                              'omega_e': axes[2].round(6).tolist()}
+    for name, col in (('dx', 'dx_mean_m'), ('dy', 'net_dy_mean_m'), ('dx_std', 'dx_std_m'),
+                      ('dy_std', 'net_dy_std_m')):
+        grid = np.full(shape, np.nan)
+        grid[index] = s[col]
+        if not np.all(np.isfinite(grid)):
+            raise SweepCsvError(f'uncertainty CSV {path}: {name} has NaN (a pulse that never '
+                                'lifted off in every sample?)')
+        out[name] = grid.round(6).tolist()
+    return out
+
+
+MAP_HEADER = """\
+# Continuous displacement map of the shaped-pulse planner: per pulse shape, the mean and the
+# standard deviation of the head's displacement over {samples} robots drawn from {intervals}
+# (trident_sim uncertainty study, drag on). Regenerate with:
+#   {command}
+# Axes gamma_max [rad], |omega_c| [rad/s], omega_e [rad/s]; arrays [gamma][omega_c][omega_e].
+# Positive omega_c = jump left. dx [m]: head lateral displacement at the apex for positive
+# omega_c (mirrored for negative); dy [m]: net head rise (after the slip).
+"""
+
+
+def make_map(out: pathlib.Path, samples: int = MAP_SAMPLES, workers: int | None = None,
+             csv_path: pathlib.Path | None = None) -> int:
+    """Run the map's uncertainty study (or convert ``csv_path``) and write the map."""
+    from trident_sim.studies import uncertainty
+
+    run = [*(a for v in MAP_GRID for a in ('--vary', v)),
+           *(a for v in MAP_INTERVALS for a in ('--interval', v)),
+           '--samples', str(samples), '--seed', '1', '--quiet']
+    if workers is not None:
+        run += ['--workers', str(workers)]
+    with tempfile.TemporaryDirectory() as tmp:
+        if csv_path is None:
+            if uncertainty.main([*run, '--out', tmp]) != 0:
+                print('make_table: the uncertainty study failed', file=sys.stderr)
+                return 1
+            csv_path = pathlib.Path(tmp) / 'uncertainty.csv'
+        try:
+            fields = map_from_uncertainty(csv_path)
+        except SweepCsvError as err:
+            print(f'make_table: {err}', file=sys.stderr)
+            return 1
+    source = 'ros2 run trident_sim uncertainty ' + ' '.join(run)
+    data = {'provisional': False, 'command': MAP_COMMAND, 'source': source, **fields}
+    header = MAP_HEADER.format(samples=samples, intervals=', '.join(MAP_INTERVALS),
+                               command=MAP_COMMAND)
+    out.write_text(header + yaml.safe_dump(data, default_flow_style=None, sort_keys=False,
+                                           width=99))
+    print(f'wrote {out}', file=sys.stderr)
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -151,7 +249,17 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help='uncertainty.csv of trident_sim uncertainty: add dx_std/dy_std')
     parser.add_argument('--means-from', type=pathlib.Path,
                         help="keep this table's dx/dy (no sweep); use with --spread")
+    parser.add_argument('--map', action='store_true',
+                        help="write the shaped planner's displacement map (uncertainty study "
+                             'over the pulse limits) instead of the table')
+    parser.add_argument('--samples', type=int, default=MAP_SAMPLES,
+                        help='--map: robots drawn per pulse shape')
+    parser.add_argument('--workers', type=int, default=None, help='--map: study processes')
+    parser.add_argument('--uncertainty-csv', type=pathlib.Path,
+                        help='--map: convert this uncertainty.csv instead of running the study')
     args = parser.parse_args(argv)
+    if args.map:
+        return make_map(args.out, args.samples, args.workers, args.uncertainty_csv)
     if args.means_from is not None:
         return _add_spread(args)
     csv_path = args.sweep_csv
