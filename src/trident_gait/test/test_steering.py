@@ -124,3 +124,31 @@ def test_vertical_pulses_alternate_sign_across_replans():
     assert decision.reached, decision.message
     assert len(signs) >= 6
     assert all(a == -b for a, b in zip(signs, signs[1:], strict=False))
+
+
+def test_shaped_session_lands_within_a_centimetre_on_a_robot_weaker_than_the_map():
+    from trident_gait.displacement_map import AdaptiveMap, default_map_path, load_map
+    from trident_gait.regimes import pulse_duration
+    from trident_gait.steering import ShapedSession
+
+    base = load_map(default_map_path())
+    model = AdaptiveMap(base)
+    config = PlannerConfig(tolerance=0.01, max_pulses=30)
+    goal = (0.05, 0.30)
+    session = ShapedSession(goal, (0.0, 0.0), model, [Rect(-0.05, 0.1, 0.05, 0.15)], config)
+    first_total = session.estimated_total
+    pos = (0.0, 0.0)
+    for i in range(30):
+        decision = session.decide(pos, i + 1)
+        if decision.finished:
+            break
+        assert decision.regime is Regime.CUSTOM and decision.step is not None
+        assert 1.0 / pulse_duration(decision.pulse) == pytest.approx(1.3)  # the gait's rate
+        d = base.predict(decision.step.shape).mean  # the robot climbs 15 % less, drifts 10 %
+        step = Displacement(0.9 * d.dx, 0.85 * d.dy - 0.002)
+        session.observe(decision.pulse, step)
+        pos = (pos[0] + step.dx, pos[1] + step.dy)
+    assert decision.reached, decision.message
+    assert math.dist(pos, goal) <= 0.01
+    assert session.pulses_sent <= first_total + 2
+    assert model.jumps == session.pulses_sent  # every measured jump adapted the map

@@ -19,7 +19,7 @@ from trident_gait.displacement import Displacement, DisplacementModel, pulse_key
 from trident_gait.planner import PlanError, Point
 from trident_gait.poses import PoseHistory, StampedPoint
 from trident_gait.regimes import GaitSpec, Regime, pulse_duration
-from trident_gait.steering import SteerSession
+from trident_gait.steering import ShapedSession, SteerSession
 
 CLOCK_MISMATCH = 3600.0  # [s] a pose this far from now is stamped in another clock
 
@@ -124,6 +124,9 @@ class Job:
     def _choose(self, position: Point | None, pulse_id: int) -> tuple[Pulse, Regime] | None:
         raise NotImplementedError
 
+    def observe(self, jump: Jump) -> None:
+        """Learn from a measured jump of this job's pulse (a shaped session adapts its map)."""
+
 
 class GaitJob(Job):
     """Feed-forward gait: ``count`` pulses of one regime (0 = until stopped)."""
@@ -163,7 +166,7 @@ class SteerJob(Job):
     mode = 'steer'
     needs_pose = True
 
-    def __init__(self, make_session: Callable[[Point], SteerSession],
+    def __init__(self, make_session: Callable[[Point], SteerSession | ShapedSession],
                  check: Callable[[], str | None] = lambda: None) -> None:
         """Make a job that plans once the head is seen.
 
@@ -173,7 +176,7 @@ class SteerJob(Job):
         super().__init__()
         self.make_session = make_session
         self.check = check
-        self.session: SteerSession | None = None
+        self.session: SteerSession | ShapedSession | None = None
 
     @property
     def segment(self) -> str:
@@ -190,6 +193,17 @@ class SteerJob(Job):
     def distance(self, position: Point) -> float:
         """Return the distance from ``position`` to the goal [m] (NaN before the first plan)."""
         return self.session.distance(position) if self.session is not None else math.nan
+
+    @property
+    def estimated_total(self) -> int:
+        """Return the pulses sent plus those the current plan still needs."""
+        return self.pulses_sent + self.pulses_remaining
+
+    def observe(self, jump: Jump) -> None:
+        """Pass a measured jump to a session that adapts its own model."""
+        observe = getattr(self.session, 'observe', None)
+        if observe is not None and jump.displacement is not None:
+            observe(jump.pulse, jump.displacement)
 
     def _choose(self, position: Point | None, pulse_id: int) -> tuple[Pulse, Regime] | None:
         if position is None:
@@ -518,6 +532,7 @@ class Runner:
         self.last_jump = jump
         if disp is not None and self.learn_from_poses:
             self.learn(flight.regime, flight.pulse, disp, flight.repeat)
+            flight.job.observe(jump)
 
     def _timeout(self, pulse: Pulse) -> float:
         return self.timing.timeout_factor * pulse_duration(pulse) + self.timing.timeout_margin

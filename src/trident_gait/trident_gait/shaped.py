@@ -84,6 +84,11 @@ class ShapedPlan:
         """Return the pulse to send now, if any."""
         return self.steps[0] if self.steps else None
 
+    @property
+    def segments(self) -> tuple[ShapedStep, ...]:
+        """Return the steps (a plan's waypoints and labels, as the regime planner's segments)."""
+        return self.steps
+
     def describe(self) -> str:
         """Return e.g. ``'5 shaped pulses'``, the plan in one phrase."""
         if not self.steps:

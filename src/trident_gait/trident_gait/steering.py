@@ -5,8 +5,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 import math
 
-from trident_common.pulse import Pulse
-from trident_gait.displacement import DisplacementModel, pulse_key
+from trident_common.pulse import Pulse, validate_pulse
+from trident_gait.displacement import Displacement, DisplacementModel, pulse_key
+from trident_gait.displacement_map import AdaptiveMap, Shape
 from trident_gait.planner import (
     Plan,
     PlanError,
@@ -17,7 +18,8 @@ from trident_gait.planner import (
     Stride,
     plan_path,
 )
-from trident_gait.regimes import GaitSpec, Regime
+from trident_gait.regimes import GaitSettings, GaitSpec, Regime, active_duration
+from trident_gait.shaped import Lattice, LatticeSpec, ShapedPlan, ShapedStep, plan_shaped
 
 STEER_REGIMES = (Regime.VERTICAL, Regime.LATERAL_LEFT, Regime.LATERAL_RIGHT)
 
@@ -28,9 +30,10 @@ class Decision:
 
     pulse: Pulse | None
     regime: Regime
-    plan: Plan | None
+    plan: Plan | ShapedPlan | None
     reached: bool = False
     message: str = ''
+    step: ShapedStep | None = None  # a shaped pulse's predicted step
 
     @property
     def finished(self) -> bool:
@@ -117,6 +120,87 @@ class SteerSession:
         self.pulses_sent += 1
         return Decision(self.gaits.next_pulse(segment.regime, pulse_id), segment.regime,
                         self.plan)
+
+    def _finish(self, reached: bool, message: str) -> Decision:
+        self.regime = Regime.STOP
+        return Decision(None, Regime.STOP, self.plan, reached, message)
+
+
+class ShapedSession:
+    """One steering goal with shaped pulses: each next pulse from a fresh plan on the map.
+
+    The same interface as :class:`SteerSession`; every pulse is a CUSTOM pulse whose shape the
+    shaped planner chose, its rest stretched to the gait's pulse rate, and every measured jump
+    adapts the map (:meth:`observe`).
+    """
+
+    def __init__(self, goal: Point, start: Point, model: AdaptiveMap,
+                 obstacles: Sequence[Rect] = (), config: PlannerConfig = PlannerConfig(),
+                 max_pulses: int | None = None, settings: GaitSettings = GaitSettings(),
+                 spec: LatticeSpec = LatticeSpec()) -> None:
+        """Plan once from ``start``.
+
+        :raises PlanError: the goal is infeasible, or the tolerance finer than the map lands.
+        """
+        self.goal = goal
+        self.model = model
+        self.obstacles = tuple(obstacles)
+        self.config = config
+        self.settings = settings
+        self.max_pulses = config.max_pulses if max_pulses is None else max_pulses
+        self.lattice = Lattice(model.base, spec, gamma_limit=settings.limits.gamma_max,
+                               omega_limit=settings.limits.omega_max)
+        self.pulses_sent = 0
+        self.regime = Regime.STOP
+        self.shapes: dict[int, ShapedStep] = {}  # pulse id -> the step it was planned as
+        self.plan = plan_shaped(start, goal, model, self.lattice, self.obstacles, config,
+                                self.max_pulses)
+
+    @property
+    def estimated_total(self) -> int:
+        """Return the pulses sent plus those the current plan still needs."""
+        return self.pulses_sent + (self.plan.pulses if self.plan is not None else 0)
+
+    def distance(self, position: Point) -> float:
+        """Return the distance from ``position`` to the goal [m]."""
+        return math.dist(position, self.goal)
+
+    def pulse(self, shape: Shape, pulse_id: int) -> Pulse:
+        """Return the pulse of ``shape``, resting so that pulses come at the gait's rate."""
+        active = active_duration(shape.gamma_max, shape.omega_c, shape.omega_e)
+        rest = max(self.settings.rest_time, 1.0 / self.settings.pulse_rate - active)
+        return validate_pulse(shape.pulse(min(rest, self.settings.limits.rest_max), pulse_id),
+                              self.settings.limits)
+
+    def decide(self, position: Point, pulse_id: int) -> Decision:
+        """Replan from the measured ``position`` and return the next pulse or the end."""
+        dist = self.distance(position)
+        if dist <= self.config.tolerance:
+            return self._finish(True, f'{dist:.3f} m from the goal '
+                                f'(tolerance {self.config.tolerance:.3f} m)')
+        left = self.max_pulses - self.pulses_sent
+        if left <= 0:
+            return self._finish(False, f'pulse budget of {self.max_pulses} exhausted '
+                                f'{dist:.3f} m from the goal')
+        try:
+            self.plan = plan_shaped(position, self.goal, self.model, self.lattice,
+                                    self.obstacles, self.config, left)
+        except PlanError as err:
+            return self._finish(False, f'{err} ({dist:.3f} m from the goal)')
+        step = self.plan.first
+        if step is None:
+            return self._finish(True, f'{dist:.3f} m from the goal')
+        self.regime = Regime.CUSTOM
+        self.pulses_sent += 1
+        pulse = self.pulse(step.shape, pulse_id)
+        self.shapes[pulse_id] = step
+        return Decision(pulse, Regime.CUSTOM, self.plan, step=step)
+
+    def observe(self, pulse: Pulse, measured: Displacement) -> None:
+        """Adapt the map with a measured jump of one of this session's pulses."""
+        step = self.shapes.get(pulse.id)
+        if step is not None and math.isfinite(measured.dx) and math.isfinite(measured.dy):
+            self.model.update(step.shape, measured)
 
     def _finish(self, reached: bool, message: str) -> Decision:
         self.regime = Regime.STOP
