@@ -175,8 +175,8 @@ def run_bound(scenario: Goal, truth: DisplacementMap, quick: bool, budget: int) 
     """The exhaustive search over a fine lattice on the true displacements."""
     spec = LatticeSpec(gamma_step=(5.0 if quick else 2.5) * DEG,
                        omega_step=(200.0 if quick else 100.0) * DEG,
-                       merge=0.002 if quick else 0.001, beam=10 ** 9,
-                       cell=0.003 if quick else 0.002)
+                       merge=0.003 if quick else 0.001, beam=10 ** 9,
+                       cell=0.004 if quick else 0.002)
     lattice = Lattice(truth, spec, gamma_limit=SETTINGS.limits.gamma_max,
                       omega_limit=SETTINGS.limits.omega_max)
     config = PlannerConfig(tolerance=scenario.tolerance, max_pulses=budget)
@@ -240,11 +240,14 @@ def main(argv: list[str] | None = None) -> int:
     for sc in scenarios(truth):
         regimes = run_regimes(sc, truth, args.budget)
         shaped = run_shaped(sc, truth, base, args.budget)
-        bound = run_bound(sc, truth, args.quick, args.budget)
+        # the shaped loop's count bounds the search (it prunes by it); none found: the budget
+        bound = run_bound(sc, truth, args.quick, shaped.pulses if shaped.reached else args.budget)
+        if not bound.reached and shaped.reached:
+            bound = run_bound(sc, truth, args.quick, args.budget)
         ratio = shaped.pulses / bound.pulses if bound.reached and bound.pulses else math.nan
         print(f'{sc.name:<15} {sc.tolerance:5.3f} | {cell(regimes):>24} | {cell(shaped):>24} | '
               f'{cell(bound):>24} | {ratio:5.2f}', flush=True)
-        for name, o in (('three regimes', regimes), ('shaped', shaped)):
+        for name, o in (('three regimes', regimes), ('shaped', shaped), ('bound', bound)):
             if o.note:
                 print(f'    {name}: {o.note}')
         if not shaped.reached:

@@ -40,7 +40,7 @@ class LatticeSpec:
     gamma_step: float = 5.0 * DEG  # [rad]
     omega_step: float = 250.0 * DEG  # [rad/s]
     merge: float = 0.002  # [m], candidates whose steps are closer than this count as one
-    beam: int = 400  # head positions kept per pulse layer
+    beam: int = 150  # head positions kept per pulse layer
     cell: float = 0.004  # [m], positions closer than this are merged
 
 
