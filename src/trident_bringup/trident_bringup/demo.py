@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import math
 import pathlib
 import shlex
 import subprocess
@@ -29,7 +30,7 @@ from trident_bringup.launcher import Bringup, LaunchError, executable_path
 from trident_bringup.motors import MotorCommandError, set_motors
 from trident_bringup.readiness import wait_for_subscriber
 from trident_gait.commander import CommanderError, TridentCommander, describe_result
-from trident_gait.steer_cli import progress_line
+from trident_gait.progress import Progress
 
 GOAL = (0.0, 0.40)  # [m] wall frame: 40 cm straight up ...
 OBSTACLE = (-0.06, 0.12, 0.06, 0.22)  # [m] ... with a 12 cm x 10 cm block in the way
@@ -75,7 +76,26 @@ def run_tool(package: str, executable: str, args: list[str], log: pathlib.Path) 
     return proc.returncode, lines
 
 
-def steer(ns: argparse.Namespace, obstacles: list, log: pathlib.Path) -> tuple[int, list[str]]:
+def pulse_steps(feedback: list) -> list[tuple[tuple[float, float], ...]]:
+    """Return (start, measured end, planned end) [m] of each measured pulse from feedback.
+
+    The measured end is the head pose the feedback carries when the pulse's jump has just been
+    measured; the start is that minus the measured step, the planned end the start plus the step
+    the planner predicted for the pulse (NaN when it gave none).
+    """
+    steps, seen = [], 0
+    for fb in feedback:
+        if fb.pulses_measured <= seen or not math.isfinite(fb.last_dx):
+            continue
+        seen = fb.pulses_measured
+        p = fb.head_pose.pose.position
+        start = (p.x - fb.last_dx, p.y - fb.last_dy)
+        steps.append((start, (p.x, p.y), (start[0] + fb.planned_dx, start[1] + fb.planned_dy)))
+    return steps
+
+
+def steer(ns: argparse.Namespace, obstacles: list, log: pathlib.Path,
+          feedback: list | None = None) -> tuple[int, list[str]]:
     """Steer with the library the ``steer`` CLI is built on; read the result from the action."""
     steer_args = ['--goal', f'{ns.goal[0]:g}', f'{ns.goal[1]:g}', '--tolerance',
                   f'{ns.tolerance:g}', '--timeout', f'{ns.timeout:g}']
@@ -89,14 +109,22 @@ def steer(ns: argparse.Namespace, obstacles: list, log: pathlib.Path) -> tuple[i
         lines.append(line)
 
     commander = TridentCommander('trident_demo')
+    progress = Progress(echo, None, time.monotonic)  # one line per pulse, stalls
+
+    def on_feedback(fb: object) -> None:
+        progress.feedback(fb)
+        if feedback is not None:
+            feedback.append(fb)
+
     try:
         if not commander.wait_until_ready(30.0) or not commander.steer_to(
                 ns.goal[0], ns.goal[1], tolerance=ns.tolerance,
                 obstacles=[tuple(o) for o in obstacles], timeout=30.0,
-                on_feedback=lambda fb: echo(progress_line(fb))):
+                on_feedback=on_feedback):
             echo('steer: the gait node did not take the goal')
             return 2, lines
         result = commander.wait(ns.timeout)
+        progress.close()
         if result is None:
             canceled = commander.cancel()
             echo(f'steer: timed out after {ns.timeout:g} s'
@@ -141,6 +169,7 @@ def main(args: list[str] | None = None) -> int:
                       disable_motors=disable_motors,
                       report=lambda text: say('  ' + text))
     steer_code, steer_lines = 1, []
+    feedback: list = []
     try:
         start_checked(bringup, peers)  # returns once no other backend serves trident/enable
         missing = wait_for_subscriber('trident_recorder', published_topics(options),
@@ -152,7 +181,7 @@ def main(args: list[str] | None = None) -> int:
         say("$ ros2 service call /trident/enable std_srvs/srv/SetBool '{data: true}'")
         say('  ' + set_motors(True, timeout=30.0))
         say('== 3. steer to the goal around the obstacle')
-        steer_code, steer_lines = steer(ns, obstacles, out / 'steer.log')
+        steer_code, steer_lines = steer(ns, obstacles, out / 'steer.log', feedback)
         watch_peers(peers, bringup, lambda text: say('  ' + text))
     except BackendBusy as exc:  # our nodes are already stopped, without a disable
         print(f'demo: {exc}', file=sys.stderr)
@@ -175,7 +204,8 @@ def main(args: list[str] | None = None) -> int:
                                out / 'analyze.log')
     say('== 6. plots and summary')
     digest = read_digest(bag)
-    plot_path(digest, ns.goal, obstacles, ns.tolerance, out / 'head_path.png')
+    plot_path(digest, ns.goal, obstacles, ns.tolerance, out / 'head_path.png',
+              pulse_steps(feedback))
     plot_jumps(digest, out / 'jumps.png')
     result = steer_lines[-1] if steer_lines else 'steer produced no result'
     summary = summary_text(digest, goal=ns.goal, obstacles=obstacles, steer_line=result,

@@ -56,8 +56,13 @@ def read_digest(bag: str | pathlib.Path) -> BagDigest:
 
 
 def plot_path(digest: BagDigest, goal: Sequence[float], obstacles: Sequence[Sequence[float]],
-              tolerance: float, path: pathlib.Path) -> None:
-    """Plot the head path [mm] with the goal, its tolerance and the obstacles."""
+              tolerance: float, path: pathlib.Path,
+              steps: Sequence[Sequence[Sequence[float]]] = ()) -> None:
+    """Plot the head path [mm] with the goal, its tolerance and the obstacles.
+
+    :param steps: per pulse (start, measured end, planned end) [m]: each pulse's measured step
+        is drawn solid, its planned step dashed
+    """
     fig, ax = plt.subplots(figsize=(5, 6))
     for x0, y0, x1, y1 in obstacles:
         ax.add_patch(Rectangle((x0 * 1e3, y0 * 1e3), (x1 - x0) * 1e3, (y1 - y0) * 1e3,
@@ -65,6 +70,13 @@ def plot_path(digest: BagDigest, goal: Sequence[float], obstacles: Sequence[Sequ
     if digest.head_xy.size:
         ax.plot(digest.head_xy[:, 0] * 1e3, digest.head_xy[:, 1] * 1e3, lw=1.2, label='head')
         ax.plot(*(digest.head_xy[0] * 1e3), 'ko', label='start')
+    for i, (start, measured, planned) in enumerate(steps):
+        sx, sy = start[0] * 1e3, start[1] * 1e3
+        ax.plot([sx, measured[0] * 1e3], [sy, measured[1] * 1e3], '-', color='tab:red', lw=1.0,
+                marker='.', label='measured step' if i == 0 else None)
+        if all(math.isfinite(v) for v in planned):
+            ax.plot([sx, planned[0] * 1e3], [sy, planned[1] * 1e3], '--', color='tab:orange',
+                    lw=1.0, marker='x', ms=4, label='planned step' if i == 0 else None)
     ax.add_patch(plt.Circle((goal[0] * 1e3, goal[1] * 1e3), tolerance * 1e3, fill=False,
                             color='tab:green', lw=1.5))
     ax.plot(goal[0] * 1e3, goal[1] * 1e3, 'g*', ms=12, label='goal')

@@ -22,6 +22,8 @@ gait_node:
     backend_grace: 5.0           # [s] of a silent backend before the job is aborted
     input_wait: 5.0              # [s], SetGait waits this long for a first motor state
     overshoot_sigmas: 2.0        # no pulse may rise past goal y + tolerance at this many sigma
+    planner: shaped              # shaped (pulses shaped from the displacement map) or regimes
+    displacement_map: ''         # '' = share/trident_gait/config/displacement_map.yaml
     displacement_table: ''       # '' = share/trident_gait/config/displacement_table.yaml
     model_prior_weight: 3.0      # [jumps], weight of the table prior in the running mean
     model_memory: 20             # [jumps], beyond this the mean turns exponential

@@ -43,7 +43,9 @@ from trident_gait.displacement import (
     default_table_path,
     load_table,
 )
+from trident_gait.displacement_map import AdaptiveMap, default_map_path, load_map
 from trident_gait.planner import PlanError, PlannerConfig, Point, Rect
+from trident_gait.progress import pulse_shape
 from trident_gait.regimes import (
     MAX_PULSE_RATE,
     GaitError,
@@ -51,9 +53,10 @@ from trident_gait.regimes import (
     Regime,
     make_gait,
     parse_regime,
+    pulse_duration,
 )
 from trident_gait.runner import GaitJob, Outcome, PulseEnd, Runner, SteerJob, Timing
-from trident_gait.steering import STEER_REGIMES, Gaits, SteerSession
+from trident_gait.steering import STEER_REGIMES, Gaits, ShapedSession, SteerSession
 from trident_msgs.action import Steer
 from trident_msgs.msg import (
     GaitPulse,
@@ -69,9 +72,11 @@ OMEGA_MAX = PulseLimits().omega_max  # [rad/s], motor no-load speed at the suppl
 PULSE_ENDS = {PulseStatus.DONE: PulseEnd.DONE, PulseStatus.ABORTED: PulseEnd.ABORTED,
               PulseStatus.REJECTED: PulseEnd.REJECTED}
 MODEL_SOURCES = ('head_pose', 'jump_metrics')
+PLANNERS = ('shaped', 'regimes')
 # Parameters that change the pulses or the prior: the displacement model is re-seeded.
 RESEED = {'omega_e', 'rest_time', 'pulse_rate', 'custom_gamma_max', 'custom_omega_c',
-          'displacement_table', 'model_prior_weight', 'model_memory', 'model_prior_sigma'}
+          'displacement_table', 'model_prior_weight', 'model_memory', 'model_prior_sigma',
+          'displacement_map'}
 SHUTDOWN_WAIT = 0.5  # [s] for running goals to report their end before the node goes
 RESULT_LINGER = 0.1  # [s]
 
@@ -124,6 +129,12 @@ PARAMETERS: dict[str, tuple[object, ParameterDescriptor]] = {
         description='displacement table YAML; empty = the shipped config/displacement_table')),
     'model_prior_weight': (3.0, _float(0.01, 1000.0, 'weight of the table prior [jumps]')),
     'model_memory': (20, _int(1, 100000, 'jumps the online mean remembers')),
+    'planner': ('shaped', ParameterDescriptor(
+        description='steering planner: "shaped" (pulses shaped from the displacement map) or '
+                    '"regimes" (the three fixed regimes)')),
+    'displacement_map': ('', ParameterDescriptor(
+        description='displacement map YAML of the shaped planner; empty = the shipped '
+                    'config/displacement_map')),
     'model_source': ('head_pose', ParameterDescriptor(
         description='model update from "head_pose" (pose delta per pulse) or "jump_metrics"')),
     'control_rate': (200.0, _float(1.0, 1000.0, 'pulse scheduling timer rate [Hz]')),
@@ -139,7 +150,7 @@ class GaitNode(Node):
         for name, (default, descriptor) in PARAMETERS.items():
             self.declare_parameter(name, default, descriptor)
         values = self._values()
-        self.settings, self.planner_config, self.model = self._build(values)
+        self.settings, self.planner_config, self.model, self.shaped_map = self._build(values)
         self.runner = Runner(self.model, self._timing(values),
                              learn_from_poses=values['model_source'] == 'head_pose')
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -201,8 +212,10 @@ class GaitNode(Node):
                       backend_grace=v['backend_grace'])
 
     def _build(self, v: dict[str, object]) -> tuple[GaitSettings, PlannerConfig,
-                                                     DisplacementModel]:
-        """Build settings, planner config and a table-seeded model; ValueError if inconsistent."""
+                                                     DisplacementModel, AdaptiveMap]:
+        """Build settings, planner config, the models (table, map); ValueError if inconsistent."""
+        if v['planner'] not in PLANNERS:
+            raise ValueError(f'planner {v["planner"]!r}: expected one of {", ".join(PLANNERS)}')
         if v['model_source'] not in MODEL_SOURCES:
             raise ValueError(f'model_source {v["model_source"]!r}: expected one of '
                              f'{", ".join(MODEL_SOURCES)}')
@@ -220,7 +233,9 @@ class GaitNode(Node):
         gaits = {r: make_gait(r, settings) for r in STEER_REGIMES}
         model = DisplacementModel(table, gaits, v['model_prior_weight'], v['model_memory'],
                                   prior_sigma=v['model_prior_sigma'])
-        return settings, config, model
+        shaped = AdaptiveMap(load_map(v['displacement_map'] or default_map_path()),
+                             v['model_prior_weight'], v['model_memory'])
+        return settings, config, model, shaped
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         try:
@@ -233,6 +248,7 @@ class GaitNode(Node):
             self.settings, self.planner_config = built[:2]
             if {p.name for p in params} & RESEED:  # otherwise keep what was learnt
                 self.model = self.runner.model = built[2]
+                self.shaped_map = built[3]
             self.runner.timing = timing
             self.runner.learn_from_poses = values['model_source'] == 'head_pose'
         return SetParametersResult(successful=True)
@@ -344,7 +360,8 @@ class GaitNode(Node):
             self._publish_state(steady)
 
     def _maybe_feedback(self, job: SteerJob, handle: ServerGoalHandle) -> None:
-        seen = (len(job.jumps) + job.pulses_sent, job.waiting)
+        # what is awaited, not how long: a growing age is no news (the client times the wait)
+        seen = (len(job.jumps) + job.pulses_sent, job.waiting.split(':')[0])
         if self._feedback_seen.get(job) != seen and job.running:
             if self._feedback_seen.get(job, (None,))[0] != seen[0]:
                 self._publish_plan(job, handle.request)  # a pulse went out: a new plan
@@ -431,9 +448,14 @@ class GaitNode(Node):
         obstacles = [Rect(o.x_min, o.y_min, o.x_max, o.y_max) for o in goal.obstacles]
         gaits = Gaits({r: make_gait(r, self.settings) for r in STEER_REGIMES})
         budget = goal.max_pulses or cfg.max_pulses
+        shaped = self._p('planner') == 'shaped'
 
-        def make_session(start: Point) -> SteerSession:
-            session = SteerSession(target, start, gaits, self.model, obstacles, cfg, budget)
+        def make_session(start: Point) -> SteerSession | ShapedSession:
+            if shaped:
+                session = ShapedSession(target, start, self.shaped_map, obstacles, cfg, budget,
+                                        self.settings)
+            else:
+                session = SteerSession(target, start, gaits, self.model, obstacles, cfg, budget)
             self.get_logger().info(f'steering from ({start[0]:.3f}, {start[1]:.3f}) to '
                                    f'({target[0]:.3f}, {target[1]:.3f}) m: '
                                    f'{session.plan.describe()}')
@@ -453,6 +475,19 @@ class GaitNode(Node):
         last = job.jumps[-1].displacement if job.jumps else None
         fb.last_rise = last.dy if last is not None else math.nan
         fb.status = job.waiting
+        fb.pulses_measured = len(job.jumps)
+        plan = job.session.plan if job.session is not None else None
+        fb.pulses_left = max(plan.pulses - 1, 0) if plan is not None else 0
+        fb.last_dx = last.dx if last is not None else math.nan
+        fb.last_dy = fb.last_rise
+        fb.last_shape = pulse_shape(job.jumps[-1].pulse) if job.jumps else ''
+        flight = self.runner.last_flight
+        period = pulse_duration(flight.pulse) if flight is not None else math.nan
+        fb.eta = (fb.pulses_left + (job.pulses_sent - len(job.jumps))) * period
+        shapes = getattr(job.session, 'shapes', {})  # a shaped session's planned steps
+        planned = shapes.get(job.jumps[-1].pulse.id) if job.jumps else None
+        fb.planned_dx, fb.planned_dy = planned.step if planned is not None else (math.nan,
+                                                                               math.nan)
         return fb
 
     async def _execute(self, goal_handle: ServerGoalHandle) -> Steer.Result:

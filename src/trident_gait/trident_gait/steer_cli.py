@@ -9,12 +9,14 @@ import argparse
 from collections.abc import Sequence
 import math
 import sys
+import time
 
 from rclpy.executors import ExternalShutdownException
 from rclpy.utilities import remove_ros_args
 
 from trident_common import names
 from trident_gait.commander import CommanderError, TridentCommander, describe_result
+from trident_gait.progress import Progress
 from trident_gait.regimes import Regime
 from trident_msgs.action import Steer
 
@@ -54,7 +56,7 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
 
 
 def progress_line(fb: Steer.Feedback) -> str:
-    """Return one line of live progress."""
+    """Return one line with every field of a feedback message (for logs)."""
     try:
         regime = Regime(fb.regime).label
     except ValueError:
@@ -65,8 +67,25 @@ def progress_line(fb: Steer.Feedback) -> str:
     return f'{line} | {fb.status}' if fb.status else line
 
 
+def terminal_progress(stream: object = None) -> Progress:
+    """Return a :class:`Progress` printing to ``stream`` (stdout); live status on a terminal."""
+    out = sys.stdout if stream is None else stream
+    tty = out.isatty()
+
+    def write(line: str) -> None:
+        out.write(('\r\033[K' if tty else '') + line + '\n')
+        out.flush()
+
+    def live(line: str) -> None:
+        out.write('\r\033[K' + line)
+        out.flush()
+
+    return Progress(write, live if tty else None, time.monotonic)
+
+
 def run(commander: TridentCommander, args: argparse.Namespace) -> int:
     """Send the goal, print progress and the result; return the exit code."""
+    progress = terminal_progress()
     try:
         if not commander.wait_until_ready(args.server_timeout):
             steer = commander.node.resolve_service_name(names.STEER)
@@ -77,7 +96,7 @@ def run(commander: TridentCommander, args: argparse.Namespace) -> int:
             args.goal[0], args.goal[1], tolerance=args.tolerance,
             obstacles=[tuple(o) for o in args.obstacle], max_pulses=args.max_pulses,
             relative=args.relative, timeout=args.server_timeout,
-            on_feedback=lambda fb: print(progress_line(fb), flush=True))
+            on_feedback=progress.feedback)
     except CommanderError as err:
         print(f'steer: {err}', file=sys.stderr)
         return EXIT_UNAVAILABLE
@@ -87,7 +106,11 @@ def run(commander: TridentCommander, args: argparse.Namespace) -> int:
     target = commander.goal.target
     print(f'steer: goal ({target.x:.3f}, {target.y:.3f}) m, wall frame', flush=True)
     try:
-        result = commander.wait(args.timeout)
+        deadline = time.monotonic() + args.timeout
+        while not commander.is_done(0.25) and time.monotonic() < deadline:
+            progress.tick()  # a stall's time grows between feedback messages
+        progress.close()
+        result = commander.result()
         if result is None:
             print(f'steer: timed out after {args.timeout:.1f} s; canceling', file=sys.stderr)
             canceled = commander.cancel()
