@@ -153,6 +153,7 @@ class ShapedSession:
         self.pulses_sent = 0
         self.regime = Regime.STOP
         self.shapes: dict[int, ShapedStep] = {}  # pulse id -> the step it was planned as
+        self.start = start
         self.plan = plan_shaped(start, goal, model, self.lattice, self.obstacles, config,
                                 self.max_pulses)
 
@@ -183,8 +184,9 @@ class ShapedSession:
             return self._finish(False, f'pulse budget of {self.max_pulses} exhausted '
                                 f'{dist:.3f} m from the goal')
         try:
-            self.plan = plan_shaped(position, self.goal, self.model, self.lattice,
-                                    self.obstacles, self.config, left)
+            if self.pulses_sent or position != self.start:  # the first plan is from here
+                self.plan = plan_shaped(position, self.goal, self.model, self.lattice,
+                                        self.obstacles, self.config, left)
         except PlanError as err:
             return self._finish(False, f'{err} ({dist:.3f} m from the goal)')
         step = self.plan.first
