@@ -176,13 +176,18 @@ def test_steer_cli_goes_around_an_obstacle_and_ends_inside_tolerance(robot):
     end = stamp(robot.states[-1]) + 0.5
     assert math.dist(robot.head_at(end), target) <= 0.05 + 0.01
     heads = [(p.pose.position.x, p.pose.position.y) for p in robot.poses if stamp(p) <= end]
-    # live progress: a line per jump
+    # progress: one line per pulse, n of an estimated total, and no line per feedback message
     pulses = int(out.split(' pulses, ')[0].rsplit(' ', 1)[-1])
-    assert out.count('distance ') >= pulses > 5
+    lines = out.splitlines()
+    assert [line.split(' of ')[0] for line in lines if line.startswith('pulse ')] == \
+        [f'pulse {n}' for n in range(1, pulses + 1)], out
+    assert all(' m left' in line for line in lines if line.startswith('pulse ')), out
+    waits = [line for line in lines if 'waiting for' in line]
+    assert all(line.startswith('stalled ') for line in waits), out  # a stall: one line
     a, b, c, d = obstacle
     assert not any(a <= x <= c and b <= y <= d for x, y in heads), 'head entered the obstacle'
     plan = next(s.segment for s in robot.states if s.mode == 'steer' and s.segment)
-    assert plan.count('>') == 2 and 'vertical' in plan.split(' > ')[1], plan
+    assert 'shaped pulse' in plan, plan  # gait_node's default planner
 
 
 def test_second_goal_preempts_the_first_and_cancel_stops_after_the_current_pulse(robot):
