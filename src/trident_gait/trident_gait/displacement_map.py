@@ -193,8 +193,17 @@ class AdaptiveMap:
         self.count = np.zeros(shape)
         self.res = np.zeros(shape + (2,))  # local mean residual (dx, dy)
         self.var = np.stack([base.dx_std ** 2, base.dy_std ** 2], axis=-1)
-        self.global_res = np.zeros(2)
+        # robot / map gain per axis over all jumps (least squares, forgetting beyond memory),
+        # from gain 1 worth prior_weight jumps of a typical step: a region never pulsed is
+        # corrected in proportion to its own step, so a small pulse stays small
+        typical = float(np.mean(base.dx ** 2 + base.dy ** 2) / 2.0)
+        self._sxy = np.full(2, prior_weight * typical)
+        self._sxx = np.full(2, prior_weight * typical)
         self.global_count = 0
+        # squared residual relative to the step, over all jumps: a region never pulsed is at
+        # least this uncertain (on the robot, the body's swing from the last jump adds to the
+        # map's spread everywhere, in proportion to the step)
+        self.rel_var = 0.0
         self.jumps = 0
 
     def _corners(self, shape: Shape) -> list[tuple[tuple[int, int, int], float]]:
@@ -218,11 +227,17 @@ class AdaptiveMap:
                         out.append(((a, b, c), wa * wb * wc))
         return out
 
+    @property
+    def gain(self) -> np.ndarray:
+        """Return the (dx, dy) gain of the robot over the map, over all jumps."""
+        return self._sxy / self._sxx
+
     def _correction(self) -> tuple[np.ndarray, np.ndarray]:
         """Return per-corner mean residual and variance (G, W, E, 2) with the global prior."""
         k = self.prior_weight
         n = self.count[..., None]
-        res = (n * self.res + k * self.global_res) / (n + k)
+        prior = (self.gain - 1.0) * np.stack([self.base.dx, self.base.dy], axis=-1)
+        res = (n * self.res + k * prior) / (n + k)
         return res, self.var
 
     def predict_arrays(self, gamma_max: np.ndarray, omega_c: np.ndarray,
@@ -238,7 +253,9 @@ class AdaptiveMap:
         delta = corr.predict_arrays(gamma_max, omega_c, omega_e)
         out[:, 0] += delta[:, 0]  # mirrored by the sign like the map's dx
         out[:, 1] += delta[:, 1]
-        out[:, 2:] = delta[:, 2:]
+        rel = self.rel_var * self.global_count / (self.global_count + self.prior_weight)
+        floor = np.sqrt(rel) * np.hypot(out[:, 0], out[:, 1])
+        out[:, 2:] = np.maximum(delta[:, 2:], floor[:, None])
         return out
 
     def predict(self, shape: Shape) -> Prediction:
@@ -260,9 +277,14 @@ class AdaptiveMap:
         r_base = np.array([sign * (measured.dx - base.dx), measured.dy - base.dy])
         r_now = np.array([measured.dx - now.dx, measured.dy - now.dy])
         self.global_count += 1
-        # the global residual starts from the map's (0) with prior_weight pseudo-jumps
-        self.global_res += (r_base - self.global_res) / (
-            self.prior_weight + min(self.global_count, self.memory))
+        keep = 1.0 - 1.0 / self.memory
+        b = np.array([sign * base.dx, base.dy])  # in the map's frame, as r_base
+        m = b + r_base
+        self._sxy = keep * self._sxy + b * m
+        self._sxx = keep * self._sxx + b * b
+        size = max(math.hypot(now.dx, now.dy), 1e-3)
+        rel = 0.5 * float(r_now @ r_now) / size ** 2
+        self.rel_var += (rel - self.rel_var) / min(self.global_count, self.memory)
         for idx, w in self._corners(shape):
             self.count[idx] += w
             self.res[idx] += w / min(self.count[idx], self.memory) * (r_base - self.res[idx])

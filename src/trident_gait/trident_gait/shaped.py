@@ -275,6 +275,9 @@ def plan_shaped(start: Point, goal: Point, model: AdaptiveMap | DisplacementMap,
         first[1:] = key[order][1:] != key[order][:-1]
         chosen = order[first]
         h = support_bound(g[None, :] - qq[chosen], cand.step)
+        if not np.isfinite(h).any():
+            over_budget = False  # every position is past the goal's reach, not the budget's
+            break
         h = np.maximum(h - tol / max(float(np.abs(cand.step).max()), 1e-9), 0.0)
         keep = k + np.ceil(h - 1e-9) <= budget
         chosen, h = chosen[keep], h[keep]
@@ -286,6 +289,9 @@ def plan_shaped(start: Point, goal: Point, model: AdaptiveMap | DisplacementMap,
         positions = qq[chosen]
     if over_budget:
         raise PlanError(f'unreachable in the pulse budget: no landing within {budget} pulses')
+    if goal[1] < start[1] + float(cand.step[:, 1].min()) - tol:
+        raise PlanError(f'no pulse rises less than {cand.step[:, 1].min() * 1000:.1f} mm: the '
+                        f'goal is {(goal[1] - start[1]) * 1000:+.1f} mm from the head in y')
     raise PlanError('no collision-free path inside the wall bounds that lands within the '
                     f'tolerance {tol:.3f} m without climbing past the goal')
 
