@@ -337,7 +337,7 @@ def _land(steps: list[ShapedStep], goal: Point, model: AdaptiveMap | Displacemen
     hi = np.array([max(b['gamma_max'][1], lo[0] + 1e-9), max(b['omega_c'][1], lo[1] + 1e-9)])
     try:
         sol = least_squares(residual, np.clip(x0, lo, hi), bounds=(lo, hi),
-                            x_scale=np.array([0.1, 5.0]), max_nfev=40)
+                            x_scale=np.array([0.1, 5.0]), max_nfev=12)
     except ValueError:
         return steps
     shape = Shape(float(sol.x[0]), float(sign * sol.x[1]), e)
