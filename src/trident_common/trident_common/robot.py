@@ -86,6 +86,8 @@ SCHEMA: dict[str, tuple[str, str, _Check | None]] = {
     'contact.slip': ('m', _NUMBER, _non_negative),
     'contact.slip_min_rise': ('m', _NUMBER, _non_negative),
     'supply.voltage': ('V', _NUMBER, _positive),
+    'supply.low_voltage': ('V', _NUMBER, _positive),
+    'supply.full_voltage': ('V', _NUMBER, _positive),
     'encoder.counts_per_motor_rev': ('counts/rev', _NUMBER, _positive),
     'motor.installed': ('-', _TEXT, None),
     'motor.spec_voltage': ('V', _NUMBER, _positive),
@@ -180,6 +182,8 @@ class Robot:
     slip: float  # [m] slip down the wall at re-attachment
     slip_min_rise: float  # [m] a flight rising less keeps the spines engaged (no slip)
     supply_voltage: float  # [V]
+    supply_low_voltage: float  # [V] battery to be charged below this (at rest)
+    supply_full_voltage: float  # [V] a fully charged battery (at rest)
     counts_per_motor_rev: float  # [counts/rev] encoder on the motor shaft
     motor: str  # installed preset name
     spec_voltage: float  # [V] where the presets' speeds and torques hold
@@ -416,6 +420,8 @@ def load_robot(overlays: Iterable[Overlay] = (), robot_file: Overlay | None = No
         slip=values['contact.slip'],
         slip_min_rise=values['contact.slip_min_rise'],
         supply_voltage=values['supply.voltage'],
+        supply_low_voltage=values['supply.low_voltage'],
+        supply_full_voltage=values['supply.full_voltage'],
         counts_per_motor_rev=values['encoder.counts_per_motor_rev'],
         motor=values['motor.installed'],
         spec_voltage=values['motor.spec_voltage'],

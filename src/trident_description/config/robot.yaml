@@ -54,6 +54,10 @@ contact:
 supply:
   voltage:                  # 3S LiPo
     {value: 11.0, unit: V, source: 'paper: 11 V supply from a 3S LiPo'}
+  low_voltage:              # 3.5 V per cell: charge the battery (the doctor fails below)
+    {value: 10.5, unit: V, source: 'LiPo practice: 3.5 V per cell of a 3S pack at rest, charge'}
+  full_voltage:             # 4.2 V per cell
+    {value: 12.6, unit: V, source: 'LiPo practice: 4.2 V per cell of a 3S pack, fully charged'}
 
 encoder:
   counts_per_motor_rev:     # quadrature, all edges of both channels, on the motor shaft

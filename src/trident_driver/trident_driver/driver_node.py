@@ -44,6 +44,7 @@ from trident_common_ros.shutdown import spin_node
 from trident_driver import cdr
 from trident_driver.clock import ClockFit
 from trident_driver.framing import Packet
+from trident_driver.health import ERRORS, HealthMonitor, flag_names, trip_cause
 from trident_driver.messages import (
     DEFAULT_WATCHDOG_MS,
     MAX_KD,
@@ -140,6 +141,7 @@ class DriverNode(LifecycleNode):
         self._joint_cdr = cdr.JointStateEncoder(names.JOINT_NAMES)
         self._motor_cdr = cdr.MotorStateEncoder()
         self._pulses = PulseQueue()
+        self._health = HealthMonitor(low_voltage=default_robot().supply_low_voltage)
         self._fw_enabled = False
         self._estop = False  # latched on the host too, so it is reported while the link is down
         self._pending: dict[tuple[int, int], tuple[Future, float]] = {}
@@ -381,6 +383,7 @@ class DriverNode(LifecycleNode):
         if not self._active or fw is None or self._session.state is not LinkState.UP:
             return False
         s = to_sample(t, fw.counts_per_rev, self._k_t)
+        self._health.update(t)
         stamp_ns = round(self._clock_fit.stamp(t.fw_time_us, arrival) * 1e9) + self._ros_offset
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
         # Pre-serialised CDR: the same bytes rclpy would produce, without its per-message
@@ -463,6 +466,7 @@ class DriverNode(LifecycleNode):
             self._fw_enabled = False
             with self._lock:
                 self._clock_fit.reset()  # maybe another board, surely another boot
+                self._health.reset(fw.counts_per_rev)
             log.info(f'link up: firmware build {fw.firmware_build}, protocol '
                      f'{fw.protocol_version}, {fw.counts_per_rev:.2f} counts/rev')
             self._send(self._gains())
@@ -485,6 +489,8 @@ class DriverNode(LifecycleNode):
             self._resolve(message.acked_type, message.acked_seq, True, '')
             if message.acked_type == Enable.TYPE:
                 self._fw_enabled, self._estop = True, False
+                with self._lock:
+                    self._health.enabled()
         elif isinstance(message, Nack):
             self._on_nack(message)
         elif isinstance(message, FwHeartbeat):
@@ -518,8 +524,10 @@ class DriverNode(LifecycleNode):
     def _on_flags(self, flags: int) -> None:
         enabled = StatusFlag.ENABLED in StatusFlag(flags)
         if self._fw_enabled and not enabled:
-            reason = ('firmware heartbeat watchdog tripped' if StatusFlag.WATCHDOG
-                      in StatusFlag(flags) else 'motors disabled by the firmware')
+            cause = trip_cause(flags)
+            self._health.tripped(cause)
+            reason = ('firmware heartbeat watchdog tripped' if cause == 'WATCHDOG'
+                      else f'motors disabled by the firmware ({cause})')
             self.get_logger().warning(reason)
             self._publish_status(self._pulses.abort_all(reason))
         self._fw_enabled = enabled
@@ -717,6 +725,11 @@ class DriverNode(LifecycleNode):
             text = f'link up, telemetry {self._telemetry_rate:.0f} Hz'
         else:
             level, text = DiagnosticStatus.ERROR, f'link {state.value}: {self._session.error}'
+        faults = self._faults(now, state, framing, stats)
+        if faults:
+            level = max(level, DiagnosticStatus.ERROR if ERRORS & faults.keys()
+                        else DiagnosticStatus.WARN)
+            text += '; faults: ' + ', '.join(faults)
         values = {
             'lifecycle': 'active' if self._active else 'inactive or unconfigured',
             'link_state': state.value, 'port': self._transport.path or self._port,
@@ -740,6 +753,11 @@ class DriverNode(LifecycleNode):
             'clock_jitter': f'{clock.jitter:.6f}', 'clock_delay': f'{clock.delay:.6f}',
             'clock_resets': clock.resets,
             'last_handler_error': self._last_handler_error or 'none',
+            'faults': ','.join(faults) or 'none',
+            'firmware_flags': ','.join(flag_names(self._health.flags)) or 'none',
+            'bus_voltage': f'{self._health.bus_voltage:.2f}',
+            'last_trip': self._health.last_trip or 'none',
+            **{f'fault.{name}': detail for name, detail in faults.items()},
         }
         status = DiagnosticStatus(level=level, name='trident_driver: serial link',
                                   message=text, hardware_id=self._transport.path or self._port,
@@ -748,6 +766,21 @@ class DriverNode(LifecycleNode):
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(array)
+
+    def _faults(self, now: float, state: LinkState, framing: object, stats: object
+                ) -> dict[str, str]:
+        """Return the named faults (trident_driver.health) for the diagnostics."""
+        health = self._health
+        health.event('FRAME_ERRORS', framing.crc_errors + framing.cobs_errors
+                     + framing.length_errors + stats.seq_gaps, now)
+        health.event('LINK_LOST', stats.link_losses + max(self._transport.opens - 1, 0), now)
+        with self._lock:
+            faults = health.faults(now) if state is LinkState.UP else {
+                k: v for k, v in health.faults(now).items()
+                if k in ('FRAME_ERRORS', 'LINK_LOST')}
+        if state is LinkState.MISMATCH:
+            faults['VERSION_MISMATCH'] = self._session.error
+        return faults
 
     def destroy_node(self) -> None:
         """Disable the motors (DISABLE on the wire), stop the reader thread, then destroy."""

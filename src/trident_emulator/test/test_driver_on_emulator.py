@@ -3,7 +3,9 @@ from __future__ import annotations
 
 import math
 import os
+import tempfile
 import time
+import uuid
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
@@ -27,6 +29,8 @@ class Rig:
         self.processes = processes
         self.executor = executor
         self.link = str(tmp_path / 'teensy')
+        # short: a Unix socket path has at most 107 bytes, a pytest tmp_path may be longer
+        self.control = os.path.join(tempfile.gettempdir(), f'trident-control-{uuid.uuid4().hex}')
         self.emulator = None
         self.driver = None
         node = make_node('probe')
@@ -55,7 +59,8 @@ class Rig:
 
     def start_emulator(self, *flags: str):
         self.emulator = self.processes.start('trident_emulator', 'teensy_emulator', '--link',
-                                             self.link, '--verbose', *flags)
+                                             self.link, '--verbose', '--control', self.control,
+                                             *flags)
         assert self.wait(lambda: os.path.islink(self.link), 15.0), \
             self.processes.output(self.emulator)
         return self.emulator
@@ -66,6 +71,16 @@ class Rig:
             args += ['-p', p]
         self.driver = self.processes.start('trident_driver', 'driver_node', *args)
         return self.driver
+
+    def inject(self, command: str) -> str:
+        """Change a fault of the running emulator (trident_emulator.control)."""
+        from trident_emulator.control import send
+
+        return send(self.control, command)
+
+    def faults(self) -> set[str]:
+        """Return the fault names of the last diagnostics."""
+        return set(self.diag_values()['faults'].split(',')) - {'none'}
 
     def wait(self, predicate, timeout: float) -> bool:
         deadline = time.monotonic() + timeout
@@ -313,6 +328,8 @@ def test_version_mismatch_is_refused_with_a_clear_message(rig):
     assert status.level == DiagnosticStatus.ERROR
     assert 'firmware speaks protocol version 1, this driver speaks 2' in status.message
     assert values['firmware_version'] == 'unknown'
+    assert 'VERSION_MISMATCH' in rig.faults()
+    assert 'protocol version 1' in values['fault.VERSION_MISMATCH']
     response = rig.enable()
     assert not response.success and 'protocol version 1' in response.message
     assert rig.joints == []
@@ -486,4 +503,114 @@ def test_lifecycle_transitions_open_publish_disable_and_close(rig):
     rig.wait_diag(lambda v: v['link_state'] == 'closed')
     transition(Transition.TRANSITION_CONFIGURE)  # and it comes back
     transition(Transition.TRANSITION_ACTIVATE)
+    rig.wait_joints()
+
+
+def test_a_joint_pushed_beyond_its_limit_trips_end_to_end_and_enable_is_refused(rig):
+    """The JOINT_LIMIT trip: pulse aborted, the firmware's LOG ERROR, ENABLE refused, named."""
+    rig.start_emulator()
+    driver = rig.start_driver()
+    rig.wait_joints()
+    assert rig.wait_diag(lambda v: v['link_state'] == 'up')['faults'] == 'none'
+    assert rig.enable().success
+    rig.send(71, 1.0, omega_c=0.5, omega_e=0.5, rest_time=5.0)
+    rig.wait_state(71, PulseStatus.COMPRESSING)
+    rig.inject('hold-joint 2 100')  # a hand pushes joint 2 past its stop
+    aborted = rig.wait_state(71, PulseStatus.ABORTED)
+    assert aborted.reason == 'a joint left its limit (firmware trip)'
+    assert rig.wait(lambda: 'left its limit (trip at +-95.0 deg)' in rig.processes.output(
+        driver), 5.0), rig.logs()
+    assert '[ERROR]' in next(line for line in rig.processes.output(driver).splitlines()
+                             if 'left its limit' in line)
+    assert rig.wait(lambda: not rig.motor[-1].enabled, 5.0)
+    values = rig.wait_diag(lambda v: 'JOINT_LIMIT' in v['faults'])
+    assert values['last_trip'] == 'JOINT_LIMIT' and 'JOINT_LIMIT' in values['firmware_flags']
+    assert rig.diag[-1].level == DiagnosticStatus.ERROR
+    refused = rig.enable()
+    assert not refused.success and 'BAD_VALUE' in refused.message
+    assert rig.wait(lambda: 'firmware: ENABLE refused: joint 2 at' in rig.processes.output(
+        driver), 5.0)
+    rig.inject('hold-joint 2 0')  # moved back by hand
+    rig.idle(0.5)
+    rig.inject('release 2')
+    assert rig.enable().success
+    assert rig.wait_diag(lambda v: v['faults'] == 'none')['last_trip'] == 'none'
+
+
+def test_a_driver_fault_trips_end_to_end_without_a_pulse_and_is_named(rig):
+    """The DRIVER_FAULT trip with no pulse running: no PULSE_EVENT, the flags name it."""
+    rig.start_emulator()
+    driver = rig.start_driver()
+    rig.wait_joints()
+    assert rig.enable().success
+    assert rig.wait(lambda: rig.motor[-1].enabled, 5.0)
+    rig.inject('driver-fault on')
+    assert rig.wait(lambda: 'firmware: motor driver fault' in rig.processes.output(driver),
+                    5.0), rig.logs()
+    assert rig.wait(lambda: 'motors disabled by the firmware (DRIVER_FAULT)' in
+                    rig.processes.output(driver), 5.0)
+    values = rig.wait_diag(lambda v: 'DRIVER_FAULT' in v['faults'])
+    assert values['last_trip'] == 'DRIVER_FAULT' and 'OVERCURRENT' in values['firmware_flags']
+    refused = rig.enable()
+    assert not refused.success and 'BAD_VALUE' in refused.message
+    assert rig.wait(lambda: 'ENABLE refused: a motor driver reports a fault' in
+                    rig.processes.output(driver), 5.0)
+    rig.inject('driver-fault off')
+    assert rig.enable().success
+    rig.wait_diag(lambda v: v['faults'] == 'none')
+
+
+def test_battery_current_offset_and_low_voltage_are_named_in_the_diagnostics(rig):
+    rig.start_emulator('--battery-voltage', '10.0', '--current-offset', '1=0.3')
+    rig.start_driver()
+    rig.wait_joints()
+    values = rig.wait_diag(lambda v: {'BATTERY_LOW', 'CURRENT_OFFSET'} <= rig.faults())
+    assert 'charge the battery' in values['fault.BATTERY_LOW']
+    assert 'joint 1 reads +0.300 A' in values['fault.CURRENT_OFFSET']
+    assert rig.diag[-1].level == DiagnosticStatus.WARN
+    assert 'faults: ' in rig.diag[-1].message
+    rig.inject('battery-voltage 5.5')  # below what the firmware drives
+    values = rig.wait_diag(lambda v: 'LOW_VOLTAGE' in rig.faults())
+    assert 'LOW_VOLTAGE' in values['firmware_flags'] and float(values['bus_voltage']) < 6.0
+    assert rig.diag[-1].level == DiagnosticStatus.ERROR
+    rig.inject('clear')
+    rig.wait_diag(lambda v: v['faults'] == 'none')
+
+
+def test_a_reversed_encoder_or_motor_is_named_drive_reversed_per_joint(rig):
+    """Held at 0, the PD of a reversed joint pushes it out to its stop: named, with the joint."""
+    rig.start_emulator('--reverse-encoder', '1', '--hold-joint', '1=10', '--hold-joint', '2=-10')
+    rig.start_driver()
+    rig.wait_joints()
+    rig.inject('release 1')  # off 0 a little, as a real joint always is: the loop runs away
+    rig.inject('release 2')
+    assert rig.enable().success
+    values = rig.wait_diag(lambda v: 'DRIVE_REVERSED' in v['faults'])
+    assert 'joint 1 stays out' in values['fault.DRIVE_REVERSED']
+    assert 'joint 2' not in values['fault.DRIVE_REVERSED']
+    assert rig.enable(False).success
+    rig.inject('clear')
+    rig.inject('reverse-motor 2')
+    assert rig.enable().success  # an ENABLE judges the drive afresh; joint 2 sits at -10 deg
+    values = rig.wait_diag(lambda v: 'joint 2 stays out' in v.get('fault.DRIVE_REVERSED', ''))
+    assert 'joint 1' not in values['fault.DRIVE_REVERSED']  # joint 1 came back to 0
+
+
+def test_corrupted_bytes_and_an_unplug_are_named_and_the_link_recovers(rig):
+    rig.start_emulator()
+    rig.start_driver()
+    rig.wait_joints()
+    rig.wait_diag(lambda v: v['link_state'] == 'up' and v['faults'] == 'none')
+    rig.inject('corrupt-rate 0.05')
+    values = rig.wait_diag(lambda v: 'FRAME_ERRORS' in v['faults'])
+    assert int(values['crc_errors']) > 0
+    rig.inject('corrupt-rate 0')
+    rig.inject('drop-rate 0.01')
+    n = int(values['crc_errors']) + int(values['cobs_errors']) + int(values['length_errors'])
+    rig.wait_diag(lambda v: int(v['cobs_errors']) + int(v['length_errors'])
+                  + int(v['crc_errors']) > n and 'FRAME_ERRORS' in v['faults'])
+    rig.inject('drop-rate 0')
+    rig.inject('unplug 0.5')
+    values = rig.wait_diag(lambda v: 'LINK_LOST' in v['faults'] and v['link_state'] == 'up')
+    assert int(values['link_losses']) >= 1
     rig.wait_joints()

@@ -5,7 +5,9 @@ Creates a pty (printing ``PTY <path>``; with ``--link`` also a stable symlink to
 (:class:`~trident_emulator.board.Board`, the code the Teensy runs) at 1 kHz against the
 trident_sim plant. It speaks only the serial protocol; with ``--mocap`` it also stands in for
 the Vicon bridge and publishes the plant's head markers (:mod:`~trident_emulator.emulator_vicon`,
-the only part that uses rclpy).
+the only part that uses rclpy). Hardware faults (a reversed encoder or motor, a current offset,
+a low battery, a driver fault, a joint held by hand) are set by flags at start or, with
+``--control``, changed while it runs (:mod:`~trident_emulator.control`).
 
 The firmware clock is wall time: ticks that a starved process missed are caught up (each with
 its own due time), and host bytes are fed before every tick, as the board's loop() does.
@@ -29,6 +31,7 @@ from trident_common.lifetime import stop_with_parent
 from trident_driver.framing import Deframer, cobs_decode, cobs_encode, decode_frame
 from trident_driver.messages import MESSAGES, PROTOCOL_VERSION, MsgType, decode
 from trident_emulator.board import TICK, Board
+from trident_emulator.control import CommandError, ControlServer, FaultControl
 from trident_emulator.core import CoreLoadError, FirmwareCore
 from trident_sim.params import ParamError, load_params
 from trident_sim.plant import HybridPlant
@@ -111,8 +114,11 @@ class Emulator:
 
     def __init__(self, board: Board, terminal: Terminal, faults: Faults,
                  seed: int = 0, verbose: bool = False,
-                 observer: TickObserver | None = None) -> None:
+                 observer: TickObserver | None = None,
+                 control: ControlServer | None = None) -> None:
         self.board = board
+        self.control = control
+        self.fault_control = FaultControl(board.faults, faults, self.request_disconnect)
         self._inbound = b''  # read from the host, not yet taken by the firmware's rx ring
         self.observer = observer
         self.verbose = verbose
@@ -131,12 +137,12 @@ class Emulator:
         self._stall_until = 0.0
         self._hold_until = 0.0  # batched delivery (burst_max): nothing written before this
         self._due = {'stall': faults.stall_at, 'disconnect': faults.disconnect_at}  # [s]
-        self._disconnect_now = False
+        self._disconnect_now: float | None = None  # [s] requested unplug time
         self._ack_drops = Counter(MsgType[name] for name in faults.drop_acks)
 
-    def request_disconnect(self) -> None:
-        """Disconnect and reappear at the next loop turn (SIGUSR1)."""
-        self._disconnect_now = True
+    def request_disconnect(self, duration: float | None = None) -> None:
+        """Disconnect at the next loop turn for ``duration`` s (SIGUSR1: --disconnect-for)."""
+        self._disconnect_now = self.faults.disconnect_for if duration is None else duration
 
     def run(self, duration: float = 0.0) -> None:
         """Run until stopped (or for ``duration`` seconds when > 0)."""
@@ -153,7 +159,10 @@ class Emulator:
             if want_write and self.faults.chunk_size:
                 timeout = min(timeout, max(0.0, self._next_chunk - now))
             # Host bytes are only looked at in a tick (the firmware reads its rx ring there).
-            select.select([], [self.terminal.fd] if want_write else [], [], timeout)
+            readable, _, _ = select.select([self.control] if self.control else [],
+                                           [self.terminal.fd] if want_write else [], [], timeout)
+            if readable:
+                self.control.serve(self.fault_control.apply)  # between two ticks
             now = time.monotonic()
             if now - next_tick > OVERRUN:
                 # Skip the missed ticks whole: the firmware clock stays on its 1 ms grid (a
@@ -257,9 +266,9 @@ class Emulator:
 
     def _scheduled_faults(self, now: float) -> None:
         f = self.faults
-        if self._disconnect_now:
-            self._disconnect_now = False
-            self._disconnect(f.disconnect_for)
+        if self._disconnect_now is not None:
+            duration, self._disconnect_now = self._disconnect_now, None
+            self._disconnect(duration)
         if self._session_t0 is None:
             return
         elapsed = now - self._session_t0
@@ -333,7 +342,34 @@ def build_parser() -> argparse.ArgumentParser:
                    help="drop the firmware's next ACK of this command (repeat to drop more)")
     g.add_argument('--burst-max', type=float, default=0.0,
                    help='[s] deliver output in bursts: hold it a random 0..BURST_MAX s')
+    h = p.add_argument_group('hardware faults (also by --control, see trident_emulator.control)')
+    h.add_argument('--control', default='', metavar='PATH',
+                   help='listen for fault commands on a Unix socket at PATH')
+    h.add_argument('--reverse-encoder', action='append', default=[], choices=['1', '2'],
+                   metavar='J', help="joint J's encoder A/B swapped")
+    h.add_argument('--reverse-motor', action='append', default=[], choices=['1', '2'],
+                   metavar='J', help="joint J's motor leads swapped")
+    h.add_argument('--current-offset', action='append', default=[], metavar='J=AMPS',
+                   help="joint J's current sensor off by AMPS [A]")
+    h.add_argument('--battery-voltage', type=float, default=None, metavar='VOLTS',
+                   help='[V] battery voltage (default: the robot file supply)')
+    h.add_argument('--driver-fault', action='store_true', help="a driver's nFAULT held low")
+    h.add_argument('--hold-joint', action='append', default=[], metavar='J=DEG',
+                   help='a hand holds joint J at DEG degrees (beyond 90: past its stop)')
     return p
+
+
+def fault_commands(opts: argparse.Namespace) -> list[str]:
+    """Return the control commands that the hardware-fault flags of ``opts`` stand for."""
+    cmds = [f'reverse-encoder {j}' for j in opts.reverse_encoder]
+    cmds += [f'reverse-motor {j}' for j in opts.reverse_motor]
+    cmds += ['current-offset ' + ' '.join(x.split('=', 1)) for x in opts.current_offset]
+    cmds += ['hold-joint ' + ' '.join(x.split('=', 1)) for x in opts.hold_joint]
+    if opts.battery_voltage is not None:
+        cmds.append(f'battery-voltage {opts.battery_voltage}')
+    if opts.driver_fault:
+        cmds.append('driver-fault on')
+    return cmds
 
 
 def main(args: list[str] | None = None) -> int:
@@ -361,11 +397,29 @@ def main(args: list[str] | None = None) -> int:
                     opts.garbage_bytes, chunk, opts.chunk_interval, opts.stall_at,
                     opts.stall_for, opts.disconnect_at, opts.disconnect_for, opts.repeat_every,
                     tuple(opts.drop_ack), opts.burst_max)
+    fault_control = FaultControl(board.faults, faults, lambda _s: None)
+    try:  # the board's faults are there from its first tick
+        for cmd in fault_commands(opts):
+            print(f'fault: {fault_control.apply(cmd)[3:]}', file=sys.stderr, flush=True)
+    except CommandError as err:
+        print(f'teensy_emulator: {err}', file=sys.stderr)
+        return 2
     vicon = None
     if opts.mocap:  # before the pty appears, so a ready link means the markers are flowing
         from trident_emulator.emulator_vicon import ViconStandIn  # rclpy only when asked
         vicon = ViconStandIn(namespace=namespace)
         print(f'MOCAP {vicon.topic}', flush=True)
+    # Also before the pty: once the link is there, the control socket is too.
+    try:
+        control = ControlServer(opts.control) if opts.control else None
+    except OSError as err:  # e.g. a path longer than a Unix socket takes (107 bytes)
+        print(f'teensy_emulator: cannot listen on --control {opts.control}: {err}',
+              file=sys.stderr)
+        if vicon is not None:
+            vicon.close()
+        return 2
+    if control is not None:
+        print(f'CONTROL {control.path}', flush=True)
     terminal = Terminal(opts.link, opts.attach)
     try:
         terminal.open()
@@ -373,9 +427,11 @@ def main(args: list[str] | None = None) -> int:
         print(f'teensy_emulator: {err}', file=sys.stderr)
         if vicon is not None:
             vicon.close()
+        if control is not None:
+            control.close()
         return 2
     emulator = Emulator(board, terminal, faults, opts.seed, opts.verbose,
-                        vicon.on_tick if vicon else None)
+                        vicon.on_tick if vicon else None, control)
 
     def stop(_sig: int, _frame: object) -> None:
         emulator.running = False
@@ -389,6 +445,8 @@ def main(args: list[str] | None = None) -> int:
         pass
     finally:
         terminal.close()
+        if control is not None:
+            control.close()
         if vicon is not None:
             vicon.close()
     return 0
