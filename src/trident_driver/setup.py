@@ -26,6 +26,7 @@ setup(
     entry_points={
         'console_scripts': [
             'driver_node = trident_driver.driver_node:main',
+            'doctor = trident_driver.doctor_cli:main',
         ],
     },
 )
