@@ -10,6 +10,7 @@ conformance checks (each raises :class:`AssertionError` naming what failed).
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 import math
 import os
@@ -79,8 +80,9 @@ def cobs_decode(data: bytes) -> bytes | None:
 def _codes(name: str) -> dict[str, int]:
     line = re.search(rf'^- `{name}` \(u\d+[^)]*\):(.*?)(?=^- |\Z)', SPEC, re.M | re.S).group(1)
     if name == 'StatusFlag':
-        return {n: 1 << int(b) for b, n in re.findall(r'bit(\d+) ([A-Z_]+)', line)}
-    return {n: int(v) for v, n in re.findall(r'(\d+) ([A-Z_]+)', line)}
+        # \s+: a code and its name may sit on two lines of the spec (bit6 JOINT_LIMIT does)
+        return {n: 1 << int(b) for b, n in re.findall(r'bit(\d+)\s+([A-Z_]+)', line)}
+    return {n: int(v) for v, n in re.findall(r'(\d+)\s+([A-Z_]+)', line)}
 
 
 TYPES = {name: int(t, 16) for t, name in re.findall(r'^\| (0x[0-9a-f]{2}) \| (\w+) \|', SPEC,
@@ -215,6 +217,11 @@ class Device:
         self.raw = bytearray()
         self.seq = 0
         self._sent_at: dict[int, int] = {}  # seq -> len(received) when it was sent
+        # Set by whoever started the device (section 3 "Clock", "Trips"): whether its clock
+        # stamps ticks at exact multiples of 1000 us, and how to hold joint 2 beyond its trip
+        # angle (True) or back at 0 (False); None: the joint-limit checks are skipped.
+        self.tick_locked = False
+        self.force_joint: Callable[[bool], None] | None = None
 
     def close(self) -> None:
         """Close the port."""
@@ -547,8 +554,145 @@ def rx_errors_via_config(dev: Device) -> int:
     return value
 
 
+def _since(dev: Device, index: int, *skip: str) -> list[Message]:
+    return [m for m in dev.received[index:] if m.name not in skip]
+
+
+def check_negative_zero(dev: Device) -> None:
+    """Section 3 'Commands' 4: -0.0 is 0, in range for rest_time, kp, kd, not for the rest."""
+    dev.handshake()
+    dev.expect(dev.send('CONFIG', telemetry_rate_hz=200, watchdog_ms=2000), None)
+    dev.expect(dev.send('ENABLE'), None)
+    dev.expect(dev.send('GAINS', kp=-0.0, kd=-0.0), None)
+    dev.expect(dev.send('GAINS', kp=1.0, kd=0.1), None)
+    for field in ('gamma_max', 'omega_c', 'omega_e'):
+        fields = {**pulse(0.5, 1.0, 1.0), field: -0.0}
+        dev.expect(dev.send('PULSE', **fields), 'BAD_VALUE')
+    dev.expect(dev.send('PULSE', **pulse(0.5, 5.0, 5.0, rest_time=-0.0)), None)
+
+
+def check_mismatched_hello_reply_order(dev: Device) -> None:
+    """A mismatched HELLO mid-pulse: VERSION, ABORTED (HELLO), NACK, LOG ERROR; then silence."""
+    dev.handshake()
+    dev.expect(dev.send('CONFIG', telemetry_rate_hz=200, watchdog_ms=2000), None)
+    dev.expect(dev.send('ENABLE'), None)
+    dev.expect(dev.send('PULSE', **pulse(0.5, 0.5, 0.5, rest_time=5.0, pulse_id=9)), None)
+    index = len(dev.received)
+    seq = dev.send('HELLO', protocol_version=VERSION_NUMBER + 1)
+    dev.expect(seq, 'VERSION_MISMATCH')
+    dev.pump(0.3)
+    got = _since(dev, index, 'TELEMETRY', 'FW_HEARTBEAT')
+    start = next(i for i, m in enumerate(got) if m.name == 'VERSION')
+    names = [m.name for m in got[start:]]
+    assert names == ['VERSION', 'PULSE_EVENT', 'NACK', 'LOG'], names
+    event, log = got[start + 1], got[start + 3]
+    assert (event.fields['pulse_id'], event.fields['phase'], event.fields['reason']) == (
+        9, PHASE['ABORTED'], ABORT['HELLO']), event.fields
+    assert log.fields['level'] == 3, log.fields  # ERROR
+    after = dev.received.index(got[start])
+    assert not [m for m in dev.received[after:] if m.name in ('TELEMETRY', 'FW_HEARTBEAT')], \
+        'TELEMETRY or FW_HEARTBEAT after the session closed'
+
+
+def check_watchdog_trip_timing(dev: Device) -> None:
+    """Trip watchdog_ms + 1 ticks after the feeding tick; that tick's TELEMETRY shows it."""
+    dev.handshake()
+    dev.expect(dev.send('CONFIG', telemetry_rate_hz=1000, watchdog_ms=100), None)
+    dev.expect(dev.send('ENABLE'), None)
+    dev.expect(dev.send('PULSE', **pulse(0.5, 0.5, 0.5, rest_time=5.0, pulse_id=4)), None)
+
+    def events(phase: str) -> list[Message]:
+        return [m for m in dev.of('PULSE_EVENT') if m.fields['pulse_id'] == 4
+                and m.fields['phase'] == PHASE[phase]]
+    assert dev.wait(lambda: events('ABORTED'), 3.0), 'no watchdog trip'
+    dev.pump(0.05)
+    fed, trip = events('COMPRESSING')[0], events('ABORTED')[0]
+    assert trip.fields['reason'] == ABORT['WATCHDOG'], trip.fields
+    delay = (trip.fields['fw_time_us'] - fed.fields['fw_time_us']) % 2**32
+    want = 101_000
+    slack = 100 if dev.tick_locked else 20_000
+    assert abs(delay - want) <= slack, f'trip {delay} us after the feeding tick, not {want}'
+    same = [m for m in dev.of('TELEMETRY') if m.fields['fw_time_us'] == trip.fields[
+        'fw_time_us']]
+    assert same, 'no TELEMETRY in the tick that tripped (1000 Hz)'
+    flags = same[0].fields['flags']
+    assert flags & FLAG['WATCHDOG'] and not flags & FLAG['ENABLED'], f'flags 0x{flags:04x}'
+    assert same[0].fields['duty1'] == 0.0 and same[0].fields['duty2'] == 0.0
+    order = dev.received.index(same[0])
+    assert dev.received.index(trip) < order, 'the TELEMETRY came before the ABORTED'
+    log = next(i for i, m in enumerate(dev.received) if m.name == 'LOG' and
+               m.fields['level'] == 2 and i > dev.received.index(trip))
+    assert log < order, 'the TELEMETRY came before the LOG WARN of its tick'
+
+
+def check_clock_and_fw_heartbeat(dev: Device) -> None:
+    """FW_HEARTBEAT every 100th tick: 100 ms apart on its clock, exactly if tick-locked."""
+    dev.handshake()
+    dev.pump(1.6)
+    beats = [m.fields['fw_time_us'] for m in dev.of('FW_HEARTBEAT')]
+    assert len(beats) >= 10, f'{len(beats)} FW_HEARTBEATs in 1.6 s'
+    steps = [(b - a) % 2**32 for a, b in zip(beats, beats[1:], strict=False)]
+    median = sorted(steps)[len(steps) // 2]
+    if dev.tick_locked:
+        assert median == 100_000, steps
+        assert all(s % 1000 == 0 and s >= 100_000 for s in steps), steps  # skips: later
+    else:
+        assert abs(median - 100_000) <= 2000, steps
+
+
+def check_motors_stay_enabled_after_done(dev: Device) -> None:
+    """After DONE the PD holds 0 with the motors enabled; TELEMETRY keeps id and phase."""
+    dev.handshake()
+    dev.expect(dev.send('CONFIG', telemetry_rate_hz=200, watchdog_ms=2000), None)
+    dev.expect(dev.send('ENABLE'), None)
+    dev.expect(dev.send('PULSE', **pulse(0.3, 5.0, 5.0, pulse_id=6)), None)
+    assert dev.wait(lambda: any(m.fields['phase'] == PHASE['DONE']
+                                for m in dev.of('PULSE_EVENT')), 3.0), 'no DONE'
+    dev.pump(0.2)
+    t = dev.telemetry().fields
+    assert t['flags'] & FLAG['ENABLED'] and not t['flags'] & FLAG['PULSE_ACTIVE'], t
+    assert (t['pulse_id'], t['phase']) == (6, PHASE['DONE']), t
+
+
+def check_enable_during_a_pulse(dev: Device) -> None:
+    """ENABLE while enabled is ACKed and leaves the running pulse running to DONE."""
+    dev.handshake()
+    dev.expect(dev.send('CONFIG', telemetry_rate_hz=200, watchdog_ms=2000), None)
+    dev.expect(dev.send('ENABLE'), None)
+    dev.expect(dev.send('PULSE', **pulse(0.5, 2.0, 2.0, rest_time=0.1, pulse_id=5)), None)
+    dev.expect(dev.send('ENABLE'), None)
+    assert dev.wait(lambda: any(m.fields['phase'] in (PHASE['DONE'], PHASE['ABORTED'])
+                                for m in dev.of('PULSE_EVENT')), 3.0), 'the pulse never ended'
+    phases = [m.fields['phase'] for m in dev.of('PULSE_EVENT') if m.fields['pulse_id'] == 5]
+    assert phases == [PHASE[p] for p in ('COMPRESSING', 'EXTENDING', 'RESTING', 'DONE')], phases
+
+
+def check_joint_limit_trip_and_enable_order(dev: Device) -> None:
+    """A joint beyond its trip: the flag, ENABLE refused BAD_VALUE after the session check."""
+    if dev.force_joint is None:
+        return  # needs a way to move the joint (section 3 "Trips")
+    dev.force_joint(True)
+    time.sleep(0.3)
+    dev.expect(dev.send('ENABLE'), 'NO_HANDSHAKE')  # the session check comes first
+    dev.expect(dev.send_payload(TYPES['ENABLE'], b'\x00'), 'BAD_LENGTH')
+    version = dev.handshake().fields
+    t = dev.telemetry().fields
+    gamma = t['count2'] * 2 * math.pi / version['counts_per_rev']
+    assert abs(gamma) > version['joint_limit_hi'] and t['flags'] & FLAG['JOINT_LIMIT'], t
+    n = len(dev.received)
+    dev.expect(dev.send('ENABLE'), 'BAD_VALUE')
+    assert dev.wait(lambda: any(m.name == 'LOG' and m.fields['level'] == 3
+                                for m in dev.received[n:]), 1.0), 'no LOG ERROR'
+    dev.force_joint(False)
+    assert dev.wait(lambda: not dev.telemetry().fields['flags'] & FLAG['JOINT_LIMIT'], 3.0)
+    dev.expect(dev.send('ENABLE'), None)
+
+
 CHECKS = [check_boot_byte, check_handshake, check_version_mismatch, check_nack_precedence,
-          check_range_boundaries, check_watchdog, check_estop_latch, check_framing_errors]
+          check_range_boundaries, check_watchdog, check_estop_latch, check_framing_errors,
+          check_negative_zero, check_mismatched_hello_reply_order, check_watchdog_trip_timing,
+          check_clock_and_fw_heartbeat, check_motors_stay_enabled_after_done,
+          check_enable_during_a_pulse, check_joint_limit_trip_and_enable_order]
 
 
 def main(argv: list[str] | None = None) -> int:

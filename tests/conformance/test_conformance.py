@@ -12,8 +12,11 @@ import pathlib
 import select
 import shutil
 import signal
+import socket
 import subprocess
 import sys
+import tempfile
+import uuid
 
 import pytest
 
@@ -44,20 +47,45 @@ def fw_host_binary() -> pathlib.Path:
     return build / 'trident_fw_host'
 
 
+def _joint_mover(kind: str, proc: subprocess.Popen, control: pathlib.Path):
+    """Return force_joint(out) for the device: beyond its trip angle (True) or back at 0."""
+    if kind == 'fw_host':
+        state = {'out': False}
+
+        def toggle(out: bool) -> None:  # SIGUSR2 toggles joint 2 at its -100 deg stop
+            if state['out'] != out:
+                proc.send_signal(signal.SIGUSR2)
+                state['out'] = out
+        return toggle
+
+    def hold(out: bool) -> None:  # the emulator's hand, through its control socket
+        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as sock:
+            sock.settimeout(2.0)
+            sock.connect(str(control))
+            sock.sendall(b'hold-joint 2 -100\n' if out else b'hold-joint 2 0\n')
+            assert sock.recv(256).startswith(b'ok')
+    return hold
+
+
 @pytest.fixture(params=['fw_host', 'emulator'])
 def device(request, tmp_path) -> Iterator[object]:
     """A freshly booted device of each implementation, and a host session on its pty."""
+    control = pathlib.Path(tempfile.gettempdir()) / f'trident-control-{uuid.uuid4().hex[:12]}'
     if request.param == 'fw_host':
         cmd = [str(request.getfixturevalue('fw_host_binary'))]
     else:
-        cmd = [sys.executable, str(EMULATOR)]
+        cmd = [sys.executable, str(EMULATOR), '--control', str(control)]
     log = open(tmp_path / 'device.log', 'wb')
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=log)
     try:
         assert select.select([proc.stdout], [], [], 20.0)[0], 'device printed no PTY line'
         line = proc.stdout.readline().decode()
+        if request.param == 'emulator':
+            line = proc.stdout.readline().decode()  # PTY follows CONTROL
         assert line.startswith('PTY '), line
         dev = conformance.Device(line.split()[1])
+        dev.tick_locked = request.param == 'emulator'  # it stamps each tick's due time
+        dev.force_joint = _joint_mover(request.param, proc, control)
         try:
             yield dev
         finally:
