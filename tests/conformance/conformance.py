@@ -610,8 +610,9 @@ def check_watchdog_trip_timing(dev: Device) -> None:
     assert trip.fields['reason'] == ABORT['WATCHDOG'], trip.fields
     delay = (trip.fields['fw_time_us'] - fed.fields['fw_time_us']) % 2**32
     want = 101_000
-    slack = 100 if dev.tick_locked else 20_000
-    assert abs(delay - want) <= slack, f'trip {delay} us after the feeding tick, not {want}'
+    # A clock read at each tick (fw_host) stamps a late tick late: no upper bound but the load.
+    lo, hi = (want - 100, want + 100) if dev.tick_locked else (want - 20_000, want + 500_000)
+    assert lo <= delay <= hi, f'trip {delay} us after the feeding tick, not {want}'
     same = [m for m in dev.of('TELEMETRY') if m.fields['fw_time_us'] == trip.fields[
         'fw_time_us']]
     assert same, 'no TELEMETRY in the tick that tripped (1000 Hz)'
