@@ -364,10 +364,14 @@ def test_driver_node_on_the_firmware_runs_a_pulse_and_reports_watchdog_estop_and
     assert spin(executor, lambda: PulseStatus.DONE in states(7), 5.0), why()
     assert [s for s in states(7) if s != PulseStatus.QUEUED] == [
         PulseStatus.COMPRESSING, PulseStatus.EXTENDING, PulseStatus.RESTING, PulseStatus.DONE]
-    # /joint_states follow the pulse: joint 1 bends positive, joint 2 mirrored
+    # /joint_states follow the pulse: joint 1 bends positive, joint 2 mirrored. The pulse's
+    # samples may reach this probe after its DONE (another topic, a loaded machine): wait for
+    # the samples stamped through the rest, not for the status.
+    done = time.time()
+    assert spin(executor, lambda: stamp(joints[-1][1]) > done, 5.0), why()
     positions = [(m.position[0], m.position[1]) for _, m in joints[n0:]]
     peak1 = max(p[0] for p in positions)
-    assert 0.4 < peak1 < math.pi / 2
+    assert 0.4 < peak1 < math.pi / 2, why()
     assert min(p[1] for p in positions) == pytest.approx(-peak1, abs=0.05)
     assert max(abs(m.effort[0]) for _, m in joints[n0:]) > 0.01  # k_T * motor current
 
