@@ -219,6 +219,13 @@ class BoardLink:
     def pump(self, timeout: float) -> None:
         """Handle the reader's events for up to ``timeout`` s, sending heartbeats meanwhile."""
         end = time.monotonic() + timeout
+        # What the reader queued meanwhile first (a person at a prompt blocks the pumping for
+        # seconds): the link is judged by those frames, not by the time since the last pump.
+        while True:
+            try:
+                self._on_event(self.transport.events.get_nowait())
+            except queue.Empty:
+                break
         while True:
             now = time.monotonic()
             frames, _ = self.session.poll(now)

@@ -91,3 +91,33 @@ def test_a_missing_port_is_refused_with_a_clear_message(tmp_path):
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 2
     assert f'doctor: serial port {tmp_path / "ttyACM9"} does not exist' in result.stderr
+
+
+def test_a_person_slow_at_the_prompts_costs_no_link_loss(processes, tmp_path):
+    """PromptHand: each step waits for Enter (here 1.5 s later) while the board keeps sending."""
+    from trident_driver.doctor import PromptHand, emulator_command, run_checks
+
+    link = tmp_path / 'teensy'
+    control = os.path.join(tempfile.gettempdir(), f'trident-control-{uuid.uuid4().hex}')
+    processes.start('trident_emulator', 'teensy_emulator', '--link', str(link), '--control',
+                    control)
+    deadline = time.monotonic() + 20.0
+    while not (link.is_symlink() and os.path.exists(control)) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    prompts = []
+
+    def person(text: str) -> str:
+        prompts.append(text)
+        joint = 1 if 'joint 1' in text else 2
+        angle = 0 if 'back straight' in text else 90
+        emulator_command(control, f'hold-joint {joint} {angle}')
+        time.sleep(1.5)  # reads, moves, presses Enter
+        emulator_command(control, f'release {joint}')
+        return ''
+
+    doctor = run_checks(str(link), hand=PromptHand(ask=person))
+    assert len(prompts) == 4 and prompts[0].startswith('Motors are off. Move joint 1 by hand')
+    assert prompts[0].endswith('then press Enter: ')
+    results = {r.name: r for r in doctor.results}
+    assert results['encoder 1'].verdict == results['encoder 2'].verdict == 'PASS'
+    assert results['link'].verdict == 'PASS', results['link'].line()
