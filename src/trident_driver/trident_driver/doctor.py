@@ -588,6 +588,11 @@ class Doctor:
         t2 = link.latest()
         cleared = cleared and t2 is not None and not t2.flags & StatusFlag.ESTOP
         link.command(Disable())
+        if reply is None or pulse is None:  # a reply lost on the wire proves nothing
+            self.add(CheckResult('estop latch', FAIL, 'no reply to ESTOP or PULSE',
+                                 'latched until ENABLE', 'NO_REPLY',
+                                 'replies were lost: see the link check, then run again'))
+            return
         ok = bool(latched and cleared)
         self.add(CheckResult('estop latch', PASS if ok else FAIL,
                              'latched, cleared by ENABLE' if ok else
