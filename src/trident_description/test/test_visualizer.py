@@ -22,6 +22,19 @@ def test_markers_follow_the_head_and_the_steer_plan(processes, make_node, execut
     plans = node.create_publisher(SteerPlan, '/trident/steer_plan', qos.EVENTS)
     assert spin(executor, lambda: poses.get_subscription_count() > 0
                 and plans.get_subscription_count() > 0, 20.0), processes.output(proc)
+
+    def shown() -> dict[tuple[str, int], Marker]:
+        return {(m.ns, m.id): m for m in arrays[-1].markers if m.action == Marker.ADD} \
+            if arrays else {}
+
+    # Until a batch has come through both ways matched, the best-effort reader may drop it:
+    # two poses off to the side, until the trail (two points or more) shows them.
+    def warm() -> bool:
+        side = [PoseStamped(), PoseStamped()]
+        side[0].pose.position.x, side[1].pose.position.x = -1.0, -1.1
+        poses.publish(Path(poses=side))
+        return spin(executor, lambda: ('r1/trail', 0) in shown(), 0.2)
+    assert spin(executor, warm, 20.0), processes.output(proc)
     batch = []
     for i in range(5):  # in two batches, as mocap_node sends them
         msg = PoseStamped()
@@ -34,13 +47,11 @@ def test_markers_follow_the_head_and_the_steer_plan(processes, make_node, execut
                      obstacles=[Obstacle(x_min=0.1, y_min=0.2, x_max=0.2, y_max=0.3)],
                      waypoints=[Point(x=0.0, y=0.2), Point(x=0.3, y=0.5)])
     plans.publish(plan)
+    def trail() -> list[float]:  # the y of the trail's points after the warm-up's
+        return [p.y for p in shown().get(('r1/trail', 0), Marker()).points if p.x > -0.5]
 
-    def shown() -> dict[tuple[str, int], Marker]:
-        return {(m.ns, m.id): m for m in arrays[-1].markers if m.action == Marker.ADD} \
-            if arrays else {}
-
-    assert spin(executor, lambda: ('r1/goal', 0) in shown()
-                and len(shown().get(('r1/trail', 0), Marker()).points) == 5, 10.0)
+    assert spin(executor, lambda: ('r1/goal', 0) in shown() and len(trail()) == 5, 10.0)
+    assert trail() == [0.0, 0.02, 0.04, 0.06, 0.08]
     markers = shown()
     assert markers[('r1/goal', 0)].pose.position.x == 0.3
     assert markers[('r1/obstacles', 0)].type == Marker.CUBE
