@@ -39,11 +39,12 @@ from trident_sim.studies.synthetic import lab_pulses, record_jumps, recording_fr
 
 def solve_ivp_jump(integ: BatchIntegrator, jump: MeasuredJump, rtol: float, atol: float
                    ) -> tuple[np.ndarray, np.ndarray, list[float]]:
-    """Simulate one jump (rest 0) with solve_ivp; return step times, states, landing times."""
+    """Simulate one jump, rest included, with solve_ivp; return step times, states, landings."""
     p = jump.pulse
     cmd = PulseCommand(p)
-    bps = [cmd.t_compress, cmd.t_extend_end]
-    pulses = PulseArrays(*(np.array([v]) for v in (p.gamma_max, p.omega_c, p.omega_e, 0.0)))
+    bps = [cmd.t_compress, cmd.t_extend_end, cmd.duration]
+    pulses = PulseArrays(*(np.array([v]) for v in (p.gamma_max, p.omega_c, p.omega_e,
+                                                   p.rest_time)))
     y = rest_state(1, jump.theta0)[0]
     t, seg, flight = 0.0, 0, False
     ts, ys = [np.array([0.0])], [y[None]]
@@ -62,17 +63,17 @@ def solve_ivp_jump(integ: BatchIntegrator, jump: MeasuredJump, rtol: float, atol
         y0[5:7] = 0.0
         return rhs(tt, y0, seg, True)[0][6] > 0.0
 
-    t_max = cmd.t_extend_end + 0.25
+    t_max = cmd.duration + 0.25
     while True:
-        while seg < 2 and bps[seg] <= t:
+        while seg < 3 and bps[seg] <= t:
             seg += 1
         if not flight and rhs(t, y, seg, False)[1] <= 0.0 and rises(t, y, seg):
             flight, lift_y = True, y[1]
             y = y.copy()
             y[5:7] = 0.0
-        if seg >= 2 and not flight:
+        if seg >= 3 and not flight:
             break
-        t_end = min(bps[seg] if seg < 2 else t_max, t_max)
+        t_end = min(bps[seg] if seg < 3 else t_max, t_max)
 
         def fun(tt: float, yy: np.ndarray, seg: int = seg, flight: bool = flight) -> np.ndarray:
             return rhs(tt, yy, seg, flight)[0]
@@ -116,9 +117,12 @@ def solve_ivp_simulate(params: RobotParams, jumps: Sequence[MeasuredJump], *,
         t, y = t[order], y[order]
         gammas.append(identify.joint_angles_at(jump.t, t, y))
         currents.append(identify.motor_currents_at(params, jump.pulse, jump.t_current, t, y))
-        apex.append(np.max(np.interp(jump.t_head, t, y[:, 1])))
-        dx.append(y[-1, 0])
-        dy.append(y[-1, 1])
+        keep = np.append(np.diff(t) > 0.0, True)
+        t, y = t[keep], y[keep]
+        y0 = rest_state(1, jump.theta0)[0]
+        apex.append(np.max(np.interp(jump.t_head, t, y[:, 1])) - y0[1])
+        dx.append(np.mean(np.interp(jump.t_end, t, y[:, 0])) - y0[0])
+        dy.append(np.mean(np.interp(jump.t_end, t, y[:, 1])) - y0[1])
     return identify.Simulated(gammas, currents, weights, np.array(apex), np.array(dx),
                               np.array(dy))
 
@@ -151,6 +155,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--jumps', type=int, default=30)
     ap.add_argument('--repeats', type=int, default=3)
+    ap.add_argument('--joint-rate', type=float, default=1000.0,
+                    help='[Hz] joint-angle and current sample rate (firmware: 1000)')
+    ap.add_argument('--rest', type=float, default=0.3, help='[s] rest of every pulse')
+    ap.add_argument('--ways', default='batched,one batch per point,solve_ivp per jump',
+                    help='comma-separated subset of the ways to run')
     ap.add_argument('--coverage', type=int, default=0, metavar='TRIALS',
                     help='instead: the coverage study of the intervals over TRIALS fits of '
                     '5 jumps each (docs/calibration.md#checks)')
@@ -160,7 +169,8 @@ def main() -> None:
         return
     base = RobotParams()
     truth = RobotParams(c_y=1.5 * base.c_y, slip=0.007, tau_stall=0.85 * base.tau_stall)
-    raw = record_jumps(truth, lab_pulses(args.jumps), np.random.default_rng(7))
+    raw = record_jumps(truth, lab_pulses(args.jumps, args.rest), np.random.default_rng(7),
+                       joint_rate=args.joint_rate)
     jumps = recording_from_raw(raw, truth).jumps
     fit = ('c_y', 'slip', 'stall_scale')
     shipped = identify.simulate_variants
@@ -173,27 +183,52 @@ def main() -> None:
 
     runs = {'batched': shipped, 'one batch per point': one_batch_each,
             'solve_ivp per jump': per_jump}
+    runs = {k: v for k, v in runs.items() if k in args.ways.split(',')}
     times: dict[str, list[float]] = {label: [] for label in runs}
     results = {}
+    # Where the batched fit's time goes: the integrator (its steps: the slowest jump of a
+    # batch, a float or rest held by the stiff drag) or the per-sample work around it.
+    spent = {'integrator': 0.0, 'iterations': 0, 'batches': 0}
+    run = BatchIntegrator.run
+
+    def timed_run(self, *a, **kw):  # type: ignore[no-untyped-def]
+        t0 = time.perf_counter()
+        out = run(self, *a, **kw)
+        spent['integrator'] += time.perf_counter() - t0
+        spent['iterations'] += int(out.n_steps.max())
+        spent['batches'] += 1
+        return out
     for _ in range(args.repeats):
         for label, sim in runs.items():
             identify.simulate_variants = sim
+            if label == 'batched':
+                BatchIntegrator.run = timed_run  # type: ignore[method-assign]
             try:
                 t0 = time.perf_counter()
                 cal = identify.calibrate(base, jumps, fit)
                 times[label].append(time.perf_counter() - t0)
             finally:
                 identify.simulate_variants = shipped
+                BatchIntegrator.run = run  # type: ignore[method-assign]
             results[label] = cal
-    print(f'calibration of {", ".join(fit)} from {len(jumps)} jumps, {args.repeats} runs each, '
-          f'{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}')
+    samples = sum(j.t.size + j.t_current.size for j in jumps)
+    print(f'calibration of {", ".join(fit)} from {len(jumps)} jumps ({args.joint_rate:.0f} Hz, '
+          f'{samples} joint and current samples, rest {args.rest} s), {args.repeats} runs '
+          f'each, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}')
     for label, ts in times.items():
         cal = results[label]
         est = ', '.join(f'{n} {v:.5g} +- {cal.t95 * s:.2g}' for n, v, s in
                         zip(cal.names, cal.estimate, cal.std, strict=True))
         print(f'  {label:<20} median {statistics.median(ts):7.2f} s  (runs '
               f'{", ".join(f"{x:.2f}" for x in ts)}; {cal.evaluations} evaluations)  {est}')
+    if spent['batches']:
+        total = sum(times['batched'])
+        print(f'  batched: {spent["integrator"]:.1f} s of {total:.1f} s in the integrator, '
+              f'{spent["batches"]} batches, {spent["iterations"] / spent["batches"]:.0f} steps '
+              'of the slowest jump per batch')
     for label in ('one batch per point', 'solve_ivp per jump'):
+        if label not in times or 'batched' not in times:
+            continue
         ratio = statistics.median(times[label]) / statistics.median(times['batched'])
         print(f'  ratio {label} / batched: {ratio:.1f}x')
 

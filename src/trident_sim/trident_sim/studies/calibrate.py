@@ -4,6 +4,7 @@
                                             [--params FILE] [--motor 75:1]
                                             [--pulses LOG]... [--angle-channels A1 A2]
                                             [--current-channels I1 I2]
+    ros2 run trident_sim calibrate --table MEANS.csv [--fit ...] [--out DIR] [--params FILE]
 
 Reads the jumps of each input: a rosbag2 bag (/trident/gait_pulse, /joint_states,
 /trident/mocap/markers, and /trident/pulse_status and /trident/motor_state when present), or
@@ -13,7 +14,10 @@ angles and motor currents from its Devices channels when named). Fits the named 
 ``report.txt`` (estimates, 95% intervals, correlation, warnings, residuals per jump),
 ``residuals.csv``, ``overlay.png`` (measured against simulated joint traces, before and after)
 and ``calibrated_robot.yaml``, an overlay of the fitted values only that ``--params`` of the
-studies and ``params_file`` of sim_node accept. docs/calibration.md.
+studies and ``params_file`` of sim_node accept. With ``--table`` the input is instead a table
+of per-operating-point means +- sd with n (a paper's or a lab notebook's,
+trident_sim.studies.summary); the report then lists every row before and after, and
+``rows.csv`` replaces ``residuals.csv``. docs/calibration.md.
 
 Exit status: 0 done, 1 bad input (missing topic, file, pulse log or head markers, pulse
 times outside the capture, too few jumps, bad parameter),
@@ -45,12 +49,17 @@ from trident_sim.studies.identify import (
     without_currents,
 )
 from trident_sim.studies.recordings import (
+    STILL_ACTIONS,
+    STILL_HEAD,
+    STILL_JOINT,
     MeasuredJump,
     NexusChannels,
     Recording,
     RecordingError,
+    Stillness,
     read_inputs,
 )
+from trident_sim.studies.summary import METRICS, TableFit, calibrate_table, read_table
 
 OVERLAY_NAME = 'calibrated_robot.yaml'
 PLOT_JUMPS = 6  # jumps drawn in the overlay plot
@@ -61,7 +70,10 @@ def format_report(cal: Calibration, rec: Recording, notes: Sequence[str] = ()) -
     """Return the text report of a calibration (``notes``: e.g. where the weights came from)."""
     lines = [f'calibration from {", ".join(rec.inputs)}',
              f'{len(rec.jumps)} jumps used, {len(rec.skipped)} skipped',
-             *(f'  skipped: {s}' for s in rec.skipped), *notes,
+             *(f'  skipped: {s}' for s in rec.skipped),
+             f'{rec.not_still} jumps not still before their pulse (stillness check: '
+             f'{len(rec.flagged)} flagged and kept, the rest skipped)',
+             *(f'  flagged: {s}' for s in rec.flagged), *notes,
              f'{cal.n_residuals} residuals, {cal.evaluations} batched evaluations (each the '
              f'estimate and its Jacobian steps), {cal.elapsed:.1f} s',
              f'cost {cal.cost_before:.6g} -> {cal.cost_after:.6g} '
@@ -89,6 +101,46 @@ def format_report(cal: Calibration, rec: Recording, notes: Sequence[str] = ()) -
     return '\n'.join(lines) + '\n'
 
 
+def format_table_report(cal: TableFit, table: str) -> str:
+    """Return the text report of a table fit: estimates, correlation, warnings, every row."""
+    lines = [f'calibration from the table {table}',
+             f'{sum(r.role == "fit" for r in cal.rows)} rows fitted, '
+             f'{sum(r.role == "predict" for r in cal.rows)} predicted (held out); each '
+             'residual (model - mean) / (sd / sqrt(n))',
+             f'{cal.evaluations} batched evaluations, {cal.elapsed:.1f} s',
+             f'cost {cal.cost_before:.6g} -> {cal.cost_after:.6g} '
+             f'(reduced chi-square {cal.reduced_chi2:.3f})', '',
+             f'{"parameter":<16}{"start":>12}{"estimate":>12}{"95% CI low":>13}'
+             f'{"95% CI high":>13}  unit']
+    for k, name in enumerate(cal.names):
+        lo, hi = cal.ci95[k]
+        lines.append(f'{name:<16}{cal.initial[k]:>12.6g}{cal.estimate[k]:>12.6g}{lo:>13.6g}'
+                     f'{hi:>13.6g}  {cal.units[k]}'
+                     + ('   NOT IDENTIFIABLE' if name in cal.not_identifiable else ''))
+    lines += ['', 'correlation:', ' ' * 16 + ''.join(f'{n:>14}' for n in cal.names)]
+    for k, name in enumerate(cal.names):
+        lines.append(f'{name:<16}' + ''.join(f'{v:>14.3f}' for v in cal.correlation[k]))
+    lines += ['', *(f'WARNING: {w}' for w in cal.warnings)] if cal.warnings else []
+    lines += ['', 'rows (SI units), model before -> after:',
+              f'{"row":<58}{"role":>8}{"mean":>11}{"sd":>10}{"n":>4}{"before":>11}'
+              f'{"after":>11}{"z after":>9}']
+    for r, b, a in zip(cal.rows, cal.before, cal.after, strict=True):
+        lines.append(f'{r.describe()[:58]:<58}{r.role:>8}{r.mean:>11.4g}{r.sd:>10.3g}'
+                     f'{r.n:>4}{b:>11.4g}{a:>11.4g}{(a - r.mean) / r.se:>+9.1f}')
+    return '\n'.join(lines) + '\n'
+
+
+def write_rows(path: pathlib.Path, cal: TableFit) -> None:
+    """Write one line per table row: the mean, sd, n and the model before and after, SI."""
+    with open(path, 'w', newline='') as f:
+        w = csv.writer(f)
+        w.writerow(['row', 'metric', 'unit', 'role', 'mean', 'sd', 'n', 'model_before',
+                    'model_after', 'source'])
+        for r, b, a in zip(cal.rows, cal.before, cal.after, strict=True):
+            w.writerow([r.describe(), r.metric, METRICS[r.metric][0], r.role, repr(r.mean),
+                        repr(r.sd), r.n, repr(float(b)), repr(float(a)), r.source])
+
+
 # RobotParams field -> dotted path of the robot file ('{motor}': the preset that was fitted)
 ROBOT_FILE_PATHS = {
     'c_x': 'drag.lateral', 'c_y': 'drag.vertical', 'slip': 'contact.slip',
@@ -99,7 +151,7 @@ ROBOT_FILE_PATHS = {
 }
 
 
-def overlay_yaml(cal: Calibration, inputs: Sequence[str], motor: str) -> str:
+def overlay_yaml(cal: Calibration | TableFit, inputs: Sequence[str], motor: str) -> str:
     """Return the robot-file overlay with only the fitted values, each with its source.
 
     It has the robot file's form (``{value, unit, source}`` leaves, trident_common.robot), so
@@ -186,9 +238,12 @@ def plot_overlay(path: pathlib.Path, cal: Calibration, jumps: Sequence[MeasuredJ
 def build_parser() -> argparse.ArgumentParser:
     """Return the command-line parser."""
     p = argparse.ArgumentParser(prog='calibrate', description=__doc__.split('\n')[0])
-    p.add_argument('inputs', nargs='+', metavar='INPUT',
+    p.add_argument('inputs', nargs='*', metavar='INPUT',
                    help='rosbag2 bag directories, or Vicon Nexus CSV captures (*.csv, each with '
                    'a --pulses log)')
+    p.add_argument('--table', default=None, metavar='MEANS',
+                   help='instead of recordings: a CSV table of per-operating-point means +- sd '
+                   'with n (docs/calibration.md#tables-of-means)')
     p.add_argument('--pulses', action='append', default=[], metavar='LOG',
                    help='pulse log (CSV) of a Nexus capture; once per capture, in the order '
                    'of the captures (docs/calibration.md#pulse-log)')
@@ -219,6 +274,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--current-noise-ma', type=float, default=None,
                    help='motor current noise, std [mA] (default: estimated from the scatter '
                    'at rest before the pulses)')
+    p.add_argument('--still-head-mm', type=float, default=STILL_HEAD * 1e3,
+                   help='head travel [mm] over the 0.1 s before a pulse above which the robot '
+                   'is not still (default %(default).1f)')
+    p.add_argument('--still-joint-deg', type=float, default=math.degrees(STILL_JOINT),
+                   help='joint travel [deg] over the 0.1 s before a pulse above which the '
+                   'robot is not still (default %(default).2f)')
+    p.add_argument('--not-still', choices=STILL_ACTIONS, default='skip',
+                   help='a jump whose robot was not still before the pulse: skip it (default) '
+                   'or keep it flagged in the report')
     p.add_argument('--rtol', type=float, default=1e-6, help='integration tolerance')
     p.add_argument('--max-evaluations', type=int, default=200)
     p.add_argument('--no-plots', action='store_true', help='do not draw overlay.png')
@@ -239,8 +303,11 @@ def run(args: argparse.Namespace) -> tuple[Calibration, Recording, list[str]]:
     fit = [n.strip() for n in args.fit.split(',') if n.strip()]
     channels = NexusChannels(_pair(args.angle_channels), args.angle_scale,
                              _pair(args.current_channels), args.current_scale)
+    still = Stillness(args.still_head_mm * 1e-3, math.radians(args.still_joint_deg),
+                      args.not_still)
     rec = read_inputs(args.inputs, base, pulse_logs=args.pulses, channels=channels,
-                      pulse_time_offset=args.pulse_time_offset, currents=not args.no_current)
+                      pulse_time_offset=args.pulse_time_offset, currents=not args.no_current,
+                      still=still)
     rec.require()
     jumps = without_currents(rec.jumps) if args.no_current else rec.jumps
     notes = []
@@ -264,9 +331,48 @@ def run(args: argparse.Namespace) -> tuple[Calibration, Recording, list[str]]:
     return cal, rec, notes
 
 
+def run_table(args: argparse.Namespace) -> TableFit:
+    """Read a table of means and fit it; the library path of ``main --table``.
+
+    :raises RecordingError, ParamError, FitError: as :func:`main` reports them.
+    """
+    if args.inputs:
+        raise RecordingError('give either recordings (INPUT...) or --table, not both')
+    base = load_params(args.params, args.motor)
+    fit = [n.strip() for n in args.fit.split(',') if n.strip()]
+    return calibrate_table(base, read_table(args.table), fit, rtol=args.rtol,
+                           max_evaluations=args.max_evaluations)
+
+
+def main_table(args: argparse.Namespace) -> int:
+    """``calibrate --table``: fit, write report.txt, rows.csv and the overlay."""
+    try:
+        cal = run_table(args)
+    except (RecordingError, ParamError) as err:
+        print(f'calibrate: {err}', file=sys.stderr)
+        return 1
+    except FitError as err:
+        print(f'calibrate: fit failed, nothing written: {err}', file=sys.stderr)
+        return 3
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    report = format_table_report(cal, args.table)
+    (out / 'report.txt').write_text(report)
+    write_rows(out / 'rows.csv', cal)
+    (out / OVERLAY_NAME).write_text(overlay_yaml(cal, [args.table], args.motor))
+    print(report, end='')
+    print(f'wrote {out / OVERLAY_NAME}')
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     args = build_parser().parse_args(argv)
+    if args.table is not None:
+        return main_table(args)
+    if not args.inputs:
+        print('calibrate: give recordings (INPUT...) or --table MEANS.csv', file=sys.stderr)
+        return 1
     try:
         cal, rec, notes = run(args)
     except (RecordingError, ParamError) as err:

@@ -37,6 +37,9 @@ from trident_sim.studies.recordings import MIN_JUMPS, MeasuredJump
 CORRELATED = 0.95  # |correlation| above which two estimates are not separately identified
 FLAT = 1e-6  # a Jacobian column this small (relative to the largest) has no effect
 START_INSIDE = 0.01  # [typical sizes] least distance of the fit's start from a bound
+# A jump whose fitted residual (a head displacement, or a trace's rms) is this many noise
+# standard deviations is far outside the noise: the model does not do what the robot did.
+OUTLIER = 5.0
 
 
 class FitError(RuntimeError):
@@ -134,17 +137,20 @@ def simulate_variants(variants: Sequence[RobotParams], jumps: Sequence[MeasuredJ
     """
     n = len(jumps)
     v = len(variants)
-    # No rest: the head is pinned in stance once the command is over, so the net rise is
-    # known at the end of extension, and the stuck-link drag makes the rest costly to step.
+    # The whole pulse, rest included, up to the end of the measured rest: the head is not
+    # pinned once the command is over. With the rest command the head lifts off again
+    # whenever Fy_1 reaches 0 (with c_y >= m*g' a falling link's drag lifts the chain), and
+    # may float through the rest, drifting sideways (docs/calibration.md#the-fit).
     pulses = PulseArrays(*(np.tile([getattr(j.pulse, f) for j in jumps], v).astype(float)
-                           for f in ('gamma_max', 'omega_c', 'omega_e')), np.zeros(v * n))
+                           for f in ('gamma_max', 'omega_c', 'omega_e', 'rest_time')))
     y0 = rest_state(v * n, np.tile(np.array([j.theta0 for j in jumps]), (v, 1)))
     points = None if v == 1 else PointParams.of([p for p in variants for _ in jumps])
     out = BatchIntegrator(variants[0], rtol=rtol, atol=atol).run(
         pulses, y0, mode='climb', record=True, points=points)
     sims = []
     for i, params in enumerate(variants):
-        gammas, currents, weights, apex = [], [], [], np.zeros(n)
+        gammas, currents, weights = [], [], []
+        apex, net = np.zeros(n), np.zeros((n, 2))
         for k, jump in enumerate(jumps):
             row = i * n + k
             tr = out.traces[row]
@@ -154,11 +160,18 @@ def simulate_variants(variants: Sequence[RobotParams], jumps: Sequence[MeasuredJ
             currents.append(motor_currents_at(params, jump.pulse, jump.t_current, t, y))
             weights.append(landing_taper(jump.t_current, [te for te, what in out.events[row]
                                                           if what == 'attach']))
-            # Beyond the end of the run (the command is over) the head holds where it is.
+            # The model sampled at the recording's marker frames: the highest frame, and
+            # the mean over the frames the net displacement was measured on. At an event
+            # (two states at one time) the later, post-event state counts.
+            keep = np.append(np.diff(t) > 0.0, True)
+            t, y = t[keep], y[keep]
             apex[k] = np.max(np.interp(jump.t_head, t, y[:, 1])) - y0[row, 1]
-        rows = slice(i * n, (i + 1) * n)
-        sims.append(Simulated(gammas, currents, weights, apex,
-                              out.y[rows, 0] - y0[rows, 0], out.y[rows, 1] - y0[rows, 1]))
+            if jump.t_end.size:
+                net[k] = [np.mean(np.interp(jump.t_end, t, y[:, c])) - y0[row, c]
+                          for c in (0, 1)]
+            else:
+                net[k] = out.y[row, 0:2] - y0[row, 0:2]
+        sims.append(Simulated(gammas, currents, weights, apex, net[:, 0], net[:, 1]))
     return sims
 
 
@@ -254,6 +267,30 @@ def per_jump(sim: Simulated, jumps: Sequence[MeasuredJump]) -> list[JumpResidual
                           float(sim.apex_dy[k] - j.apex_dy), float(sim.net_dx[k] - j.net_dx),
                           float(sim.net_dy[k] - j.net_dy), _rms(sim.current[k] - j.current))
             for k, j in enumerate(jumps)]
+
+
+def outliers(residuals: Sequence[JumpResiduals], noise: Noise, limit: float = OUTLIER
+             ) -> list[str]:
+    """Return a warning for each jump with a residual beyond ``limit`` noise std's.
+
+    Each names the jump and its worst residuals in physical units and in standard
+    deviations (docs/calibration.md#uncertainty-and-identifiability).
+    """
+    out = []
+    for r in residuals:
+        parts = [('apex rise', r.apex_dy, noise.head, 1e3, 'mm'),
+                 ('lateral displacement', r.net_dx, noise.head, 1e3, 'mm'),
+                 ('net rise', r.net_dy, noise.head, 1e3, 'mm'),
+                 ('joint rms', r.joint_rms, noise.joint, 180.0 / math.pi, 'deg'),
+                 ('current rms', r.current_rms, noise.current, 1e3, 'mA')]
+        bad = [f'{what} {value * k:+.2f} {unit} ({abs(value) / sd:.0f} sigma)'
+               for what, value, sd, k, unit in parts
+               if math.isfinite(value) and abs(value) > limit * sd]
+        if bad:
+            out.append(f'{r.source}: residuals far outside the noise after the fit: '
+                       f'{", ".join(bad)}; the model does not follow this jump (a pose that '
+                       'was not at rest, a marker swap, a pulse log out of step?)')
+    return out
 
 
 def without_currents(jumps: Sequence[MeasuredJump]) -> list[MeasuredJump]:
@@ -430,23 +467,28 @@ def calibrate(base: RobotParams, jumps: Sequence[MeasuredJump], fit: Sequence[st
     estimate = (res.x - 1.0) * typical
     params = robot(res.x)
     sim1 = evaluate(res.x)[1]
+    after = per_jump(sim1, jumps)
+    warnings += outliers(after, noise)
     for k, spec in enumerate(specs):
         if (res.active_mask[k] != 0) and spec.name not in flagged:
             warnings.append(f'{spec.name} ended at its bound {estimate[k]:.6g}: the interval '
                             'ignores the bound')
     return Calibration([p.name for p in specs], [p.unit for p in specs],
                        (u0 - 1.0) * typical, estimate, std_u * typical, corr, warnings,
-                       flagged, per_jump(sim0, jumps),
-                       per_jump(sim1, jumps), 0.5 * float(r0 @ r0), float(res.cost), chi2, m,
+                       flagged, per_jump(sim0, jumps), after, 0.5 * float(r0 @ r0),
+                       float(res.cost), chi2, m,
                        float(student_t.ppf(0.975, len(jumps) - 1)), calls[0],
                        time.perf_counter() - started, params, base, sim0, sim1)
 
 
-def _uncertainty(jac: np.ndarray, r: np.ndarray, sizes: Sequence[int], names: list[str]
+def _uncertainty(jac: np.ndarray, r: np.ndarray, sizes: Sequence[int] | None,
+                 names: list[str], scale: float = 1.0
                  ) -> tuple[np.ndarray, np.ndarray, list[str], list[str]]:
     """Return cluster-robust standard errors, correlation, warnings, non-identifiable names.
 
-    :param sizes: number of residuals of each jump (consecutive in ``r`` and ``jac``).
+    :param sizes: number of residuals of each jump (consecutive in ``r`` and ``jac``); None:
+        the residuals are independent with known standard errors (a table of means), and the
+        covariance is ``scale * (J^T J)^-1``.
     """
     n = len(names)
     norms = np.linalg.norm(jac, axis=0)
@@ -462,12 +504,15 @@ def _uncertainty(jac: np.ndarray, r: np.ndarray, sizes: Sequence[int], names: li
     if ok.size:
         Js = jac[:, ok] / norms[ok]
         bread = np.linalg.pinv(Js.T @ Js, rcond=1e-12, hermitian=True)
-        edges = np.cumsum([0, *sizes])
-        grads = np.array([Js[a:b].T @ r[a:b] for a, b in zip(edges[:-1], edges[1:],
-                                                              strict=True)])
-        groups = len(sizes)
-        meat = grads.T @ grads * groups / (groups - 1)
-        cov = bread @ meat @ bread / np.outer(norms[ok], norms[ok])
+        if sizes is None:
+            cov = scale * bread / np.outer(norms[ok], norms[ok])
+        else:
+            edges = np.cumsum([0, *sizes])
+            grads = np.array([Js[a:b].T @ r[a:b] for a, b in zip(edges[:-1], edges[1:],
+                                                                  strict=True)])
+            groups = len(sizes)
+            meat = grads.T @ grads * groups / (groups - 1)
+            cov = bread @ meat @ bread / np.outer(norms[ok], norms[ok])
         sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
         std[ok] = sd
         c = cov / np.outer(sd, sd)

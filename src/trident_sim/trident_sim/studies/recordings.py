@@ -32,6 +32,31 @@ REST_WINDOW = 0.1  # [s] samples averaged for the pose at rest before and after 
 APEX_MIN_RISE = 0.002  # [m] a smaller rise is no jump: its joint traces run to the pulse end
 CURRENT_GUARD = 0.01  # [s] current samples this close to a step of the current are left out
 TIE = 1e-6  # [s] stamps this close to a window's edge count as on it (bags round to ns)
+# The robot must be still over the REST_WINDOW before a pulse: its pose there is the
+# simulation's initial state at rest. Travel = the samples' linear trend over the window.
+STILL_HEAD = 0.001  # [m] head travel above which the head is moving (markers: ~0.1 mm noise)
+STILL_JOINT = 0.01  # [rad] joint travel (0.57 deg, 1.5 encoder counts) above which ... moving
+NOT_STILL = 'not still before the pulse'  # the reason of a skipped or flagged jump
+STILL_ACTIONS = ('skip', 'flag')
+
+
+@dataclass(frozen=True)
+class Stillness:
+    """The check that the robot is still before each pulse (docs/calibration.md#inputs)."""
+
+    head: float = STILL_HEAD  # [m]
+    joint: float = STILL_JOINT  # [rad]
+    action: str = 'skip'  # 'skip' the jump, or 'flag' it (kept, named in the report)
+
+    def __post_init__(self) -> None:
+        if self.action not in STILL_ACTIONS:
+            raise ParamError(f'stillness action {self.action!r}: must be one of '
+                             f'{", ".join(STILL_ACTIONS)}')
+        for name in ('head', 'joint'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ParamError(f'stillness {name} threshold = {value!r}: must be finite '
+                                 'and > 0')
 
 
 class RecordingError(ValueError):
@@ -57,6 +82,10 @@ class MeasuredJump:
     t_current: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (L,) [s]
     current: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (L, 2) [A]
     current_rest: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (R, 2) [A]
+    # Marker frame times of the end window (the last REST_WINDOW of the rest) over which
+    # net_dx, net_dy were averaged; empty: the displacement at the end of the pulse.
+    t_end: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (E,) [s]
+    flags: tuple[str, ...] = ()  # why the jump is doubtful (kept: the stillness check's 'flag')
 
 
 @dataclass
@@ -66,6 +95,16 @@ class Recording:
     jumps: list[MeasuredJump]
     skipped: list[str]
     inputs: list[str]
+
+    @property
+    def flagged(self) -> list[str]:
+        """Return the flags of the jumps kept with one, each with the jump's source."""
+        return [f for j in self.jumps for f in j.flags]
+
+    @property
+    def not_still(self) -> int:
+        """Return how many jumps were not still before their pulse (skipped or flagged)."""
+        return sum(NOT_STILL in s for s in self.skipped + self.flagged)
 
     def require(self, minimum: int = MIN_JUMPS) -> None:
         """Check there are at least ``minimum`` usable jumps.
@@ -106,10 +145,23 @@ def _window(t: np.ndarray, a: float, b: float) -> np.ndarray:
     return (t > a + TIE) & (t <= b + TIE)
 
 
+def travel(t: np.ndarray, values: np.ndarray) -> float:
+    """Return how far (K, C) samples at times (K,) move over REST_WINDOW by their trend.
+
+    The largest |slope| of a straight-line fit, over the columns, times the window: the
+    noise of single samples averages out of the slope, a drift or a landing does not.
+    """
+    if t.size < 3 or np.ptp(t) <= 0.0:
+        return 0.0
+    tc = t - t.mean()
+    slope = tc @ (values - values.mean(axis=0)) / float(tc @ tc)
+    return float(np.max(np.abs(slope))) * REST_WINDOW
+
+
 def jump_from_samples(pulse: Pulse, t_joint: np.ndarray | None, gamma: np.ndarray | None,
                       t_head: np.ndarray, head: np.ndarray, theta1: np.ndarray, source: str,
-                      t_current: np.ndarray | None = None, current: np.ndarray | None = None
-                      ) -> MeasuredJump | str:
+                      t_current: np.ndarray | None = None, current: np.ndarray | None = None,
+                      still: Stillness = Stillness()) -> MeasuredJump | str:
     """Cut one jump from time-aligned samples (times from the pulse start); a str = skipped.
 
     Joint samples, motor currents and head frames must cover the pulse, from at most one
@@ -117,6 +169,10 @@ def jump_from_samples(pulse: Pulse, t_joint: np.ndarray | None, gamma: np.ndarra
     currents) / MAX_MARKER_GAP (markers). Without joint samples (``t_joint`` None: a Nexus
     capture without angle channels) the joints are taken straight at the start, where the
     PD law holds them at rest, and the jump has no joint traces.
+
+    The robot must be still over the REST_WINDOW before the pulse (head and joint travel
+    below ``still``'s thresholds): a jump that starts while the robot still moves after a late
+    landing has a wrong starting pose. It is skipped, or kept with a flag (``still.action``).
     """
     duration = PulseCommand(pulse).duration
     if pulse.rest_time < REST_WINDOW:
@@ -145,6 +201,19 @@ def jump_from_samples(pulse: Pulse, t_joint: np.ndarray | None, gamma: np.ndarra
     if not (np.any(before_h) and np.any(after_h)
             and all(b is None or np.any(b) for b in (before_j, before_c))):
         return f'{source}: no samples at rest just before or at the end of the pulse'
+    moved = [(f'head {travel(t_head[before_h], head[before_h]) * 1e3:.1f} mm',
+              travel(t_head[before_h], head[before_h]) > still.head)]
+    if t_joint is not None:
+        d = travel(t_joint[before_j], gamma[before_j])
+        moved.append((f'joints {math.degrees(d):.2f} deg', d > still.joint))
+    flags: tuple[str, ...] = ()
+    if any(m for _, m in moved):
+        why = (f'{source}: {NOT_STILL} (in the {REST_WINDOW * 1e3:.0f} ms before it moved '
+               f'{", ".join(w for w, _ in moved)}; limits {still.head * 1e3:.1f} mm, '
+               f'{math.degrees(still.joint):.2f} deg)')
+        if still.action == 'skip':
+            return why
+        flags = (why,)
     # The pose at rest is the mean of the last samples before the pulse: it is the initial
     # condition of every simulation of this jump, so its noise is averaged down.
     g0 = np.zeros(2) if t_joint is None else gamma[before_j].mean(axis=0)
@@ -181,7 +250,8 @@ def jump_from_samples(pulse: Pulse, t_joint: np.ndarray | None, gamma: np.ndarra
         keep = _window(t_joint, 0.0, t_apex)
         tj, gj = t_joint[keep], gamma[keep]
     return MeasuredJump(pulse, tj, gj, theta0, t_head[during], apex - start[1],
-                        float(end[0] - start[0]), float(end[1] - start[1]), source, **extra)
+                        float(end[0] - start[0]), float(end[1] - start[1]), source, **extra,
+                        t_end=t_head[after_h], flags=flags)
 
 
 # -- bags -------------------------------------------------------------------------------------
@@ -203,8 +273,8 @@ def _stamp(msg: Any) -> float:
     return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
 
-def read_bag(path: str | pathlib.Path, params: RobotParams, *, currents: bool = True
-             ) -> Recording:
+def read_bag(path: str | pathlib.Path, params: RobotParams, *, currents: bool = True,
+             still: Stillness = Stillness()) -> Recording:
     """Read the jumps of one rosbag2 directory recorded by this stack.
 
     Topics are found under their absolute names in the root namespace (``/joint_states``).
@@ -235,12 +305,13 @@ def read_bag(path: str | pathlib.Path, params: RobotParams, *, currents: bool = 
         raise RecordingError(f'{path}: cannot read the bag: {exc}') from None
     return jumps_from_messages(msgs[names.GAIT_PULSE], msgs[names.JOINT_STATES],
                                msgs[names.MOCAP_MARKERS], msgs[names.PULSE_STATUS], params,
-                               str(path), motors=msgs.get(names.MOTOR_STATE, []))
+                               str(path), motors=msgs.get(names.MOTOR_STATE, []), still=still)
 
 
 def jumps_from_messages(pulses: Sequence[Any], joints: Sequence[Any], markers: Sequence[Any],
                         statuses: Sequence[Any], params: RobotParams, label: str, *,
-                        motors: Sequence[Any] = ()) -> Recording:
+                        motors: Sequence[Any] = (), still: Stillness = Stillness()
+                        ) -> Recording:
     """Cut the jumps out of deserialised messages (GaitPulse, JointState, MarkerSet, status).
 
     A pulse starts at its COMPRESSING status stamp when the bag has /trident/pulse_status
@@ -281,7 +352,7 @@ def jumps_from_messages(pulses: Sequence[Any], joints: Sequence[Any], markers: S
         else:
             t0 = _stamp(msg)
         jump = jump_from_samples(pulse, tj - t0, gam, th - t0, head, np.array(theta1), source,
-                                 None if tc is None else tc - t0, cur)
+                                 None if tc is None else tc - t0, cur, still)
         if isinstance(jump, str):
             skipped.append(jump)
         else:
@@ -416,7 +487,7 @@ class NexusChannels:
 
 def read_nexus_capture(path: str | pathlib.Path, pulse_log: str | pathlib.Path,
                        params: RobotParams, channels: NexusChannels = NexusChannels(), *,
-                       time_offset: float = 0.0) -> Recording:
+                       time_offset: float = 0.0, still: Stillness = Stillness()) -> Recording:
     """Read the jumps of a Vicon Nexus CSV capture and its pulse log.
 
     The head comes from the Trajectories markers head1..head4 (frames with one occluded are
@@ -483,14 +554,15 @@ def read_nexus_capture(path: str | pathlib.Path, pulse_log: str | pathlib.Path,
         t0 = lp.start + time_offset
         source = f'{label} pulse {lp.pulse.id}' + (f' ({lp.regime})' if lp.regime else '')
         jump = jump_from_samples(lp.pulse, None if tj is None else tj - t0, gam, th - t0, head,
-                                 th1, source, None if tc is None else tc - t0, cur)
+                                 th1, source, None if tc is None else tc - t0, cur, still)
         (skipped if isinstance(jump, str) else jumps).append(jump)
     return Recording(jumps, skipped, [label])
 
 
 def read_inputs(paths: Iterable[str], params: RobotParams, *,
                 pulse_logs: Sequence[str] = (), channels: NexusChannels = NexusChannels(),
-                pulse_time_offset: float = 0.0, currents: bool = True) -> Recording:
+                pulse_time_offset: float = 0.0, currents: bool = True,
+                still: Stillness = Stillness()) -> Recording:
     """Read and merge every input: bag directories, and Nexus CSV files with their logs.
 
     The Nexus captures (``*.csv`` files) take the ``pulse_logs`` in order, one each.
@@ -513,9 +585,9 @@ def read_inputs(paths: Iterable[str], params: RobotParams, *,
     for path in paths:
         if path in logs:
             rec = read_nexus_capture(path, logs[path], params, channels,
-                                     time_offset=pulse_time_offset)
+                                     time_offset=pulse_time_offset, still=still)
         else:
-            rec = read_bag(path, params, currents=currents)
+            rec = read_bag(path, params, currents=currents, still=still)
         merged.jumps += rec.jumps
         merged.skipped += rec.skipped
         merged.inputs += rec.inputs

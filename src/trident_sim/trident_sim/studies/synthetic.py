@@ -27,6 +27,7 @@ from trident_sim.params import RobotParams
 from trident_sim.studies.identify import joint_angles_at, motor_currents_at
 from trident_sim.studies.recordings import (
     Recording,
+    Stillness,
     head_from_frame,
     jump_from_samples,
     write_pulse_log,
@@ -56,43 +57,50 @@ class RawRecording:
 
 def record_jumps(params: RobotParams, pulses: Sequence[Pulse], rng: np.random.Generator, *,
                  joint_noise: float = 0.001, marker_noise: float = 0.0002,
-                 current_noise: float = CURRENT_NOISE, lead_in: float = 0.15) -> RawRecording:
+                 current_noise: float = CURRENT_NOISE, lead_in: float = 0.15,
+                 joint_rate: float = JOINT_RATE) -> RawRecording:
     """Simulate ``pulses`` one after another, each from hanging rest, and sample with noise.
 
     The lab protocol this stands for: the robot is straightened to hang at rest before every
     jump (so every jump starts at rest, as the calibration assumes), and it holds still during
-    each pulse's rest. All pulses are simulated in one batch (mode 'climb': through the apex,
-    the landing, micro-hops and slip to the end of extension); the recording strings them
-    together, ``lead_in`` at rest before each, the head carrying on from where it landed.
+    each pulse's rest, as far as the model lets it: all pulses are simulated in one batch
+    (mode 'climb': through the apex, the landing, micro-hops and slip, and through the rest,
+    where the head may lift off again and float: docs/calibration.md#the-fit). The recording
+    strings them together, ``lead_in`` at rest before each, the head carrying on from where
+    it was at the end of the rest.
 
     :param joint_noise: encoder jitter std [rad], on top of the count quantisation.
     :param marker_noise: marker position noise std per coordinate [m].
     :param current_noise: current sensor noise std [A]; the current is the model's motor
-        torque / k_t during each pulse's compression and extension, 0 at rest.
+        torque / k_t during each pulse, 0 in the lead-in.
+    :param joint_rate: [Hz] joint-angle and current sample rate (the firmware's is 1 kHz).
     """
     n = len(pulses)
     arrays = PulseArrays(*(np.array([getattr(p, f) for p in pulses], float)
-                           for f in ('gamma_max', 'omega_c', 'omega_e')), np.zeros(n))
+                           for f in ('gamma_max', 'omega_c', 'omega_e', 'rest_time')))
     out = BatchIntegrator(params, rtol=1e-8, atol=1e-10).run(
         arrays, rest_state(n), mode='climb', record=True)
     ts, ys, starts, windows = [], [], [], []
     t0, head = 0.0, np.zeros(2)
     for k, pulse in enumerate(pulses):
         tr = out.traces[k]
+        duration = PulseCommand(pulse).duration
         t, y = np.array(tr.t), np.array(tr.y)
+        # A head still in flight at the end of the rest is cut there: the next pulse's
+        # lead-in re-hangs the robot.
+        inside = t <= duration
+        t, y = t[inside], y[inside]
         y[:, 0:2] += head
         hold = y[-1].copy()
         start = rest_state(1, head=head)[0]
-        duration = PulseCommand(pulse).duration
         ts += [np.array([t0]), t + t0 + lead_in, np.array([t0 + lead_in + duration])]
         ys += [start[None], y, hold[None]]
         starts.append(t0 + lead_in)
-        windows.append((t0 + lead_in, t0 + lead_in + PulseCommand(pulse).t_extend_end,
-                        tr.t, tr.y))
+        windows.append((t0 + lead_in, t0 + lead_in + duration, tr.t, tr.y))
         t0 += lead_in + duration + 1e-6
         head = hold[0:2]
     t, y = np.concatenate(ts), np.concatenate(ys)
-    t_joint = np.arange(0.0, t0, 1.0 / JOINT_RATE)
+    t_joint = np.arange(0.0, t0, 1.0 / joint_rate)
     t_marker = np.arange(0.0, t0, 1.0 / MARKER_RATE)
     gamma = joint_angles_at(t_joint, t, y)
     count = 2.0 * math.pi / ENCODER_COUNTS
@@ -110,15 +118,16 @@ def record_jumps(params: RobotParams, pulses: Sequence[Pulse], rng: np.random.Ge
     return RawRecording(list(pulses), np.array(starts), t_joint, gamma, t_marker, world, current)
 
 
-def recording_from_raw(raw: RawRecording, params: RobotParams, label: str = 'synthetic'
-                       ) -> Recording:
+def recording_from_raw(raw: RawRecording, params: RobotParams, label: str = 'synthetic', *,
+                       still: Stillness = Stillness()) -> Recording:
     """Cut a raw recording into jumps (the same cutting as for a bag)."""
     heads, theta1 = zip(*(head_from_frame(f, params.alpha) for f in raw.markers), strict=True)
     head, th1 = np.array(heads), np.array(theta1)
     jumps, skipped = [], []
     for k, (pulse, t0) in enumerate(zip(raw.pulses, raw.starts, strict=True)):
         jump = jump_from_samples(pulse, raw.t_joint - t0, raw.gamma, raw.t_marker - t0, head,
-                                 th1, f'{label} pulse {k}', raw.t_joint - t0, raw.current)
+                                 th1, f'{label} pulse {k}', raw.t_joint - t0, raw.current,
+                                 still)
         (skipped if isinstance(jump, str) else jumps).append(jump)
     return Recording(jumps, skipped, [label])
 
@@ -153,7 +162,8 @@ def write_nexus_capture(raw: RawRecording, capture: str | pathlib.Path,
                              units='mm', subject='Trident')
     devices = None
     if angles or currents:
-        per_frame = int(round(JOINT_RATE / rate))
+        joint_rate = float(np.round(1.0 / np.median(np.diff(raw.t_joint))))
+        per_frame = int(round(joint_rate / rate))
         k = np.arange(raw.t_joint.size)
         cols, chans, units = [], [], []
         if angles:
@@ -164,7 +174,7 @@ def write_nexus_capture(raw: RawRecording, capture: str | pathlib.Path,
             cols += [raw.current[:, 0] * CURRENT_SENSOR, raw.current[:, 1] * CURRENT_SENSOR]
             chans += list(CURRENT_CHANNELS)
             units += ['V', 'V']
-        devices = NexusDevices(JOINT_RATE, k // per_frame + first_frame, k % per_frame, chans,
+        devices = NexusDevices(joint_rate, k // per_frame + first_frame, k % per_frame, chans,
                                ['Teensy - Analog'] * len(chans), units,
                                np.column_stack(cols))
     write_nexus(capture, traj, devices=devices, decimals=6)
