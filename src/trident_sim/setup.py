@@ -31,6 +31,7 @@ setup(
             'jump = trident_sim.studies.jump:main',
             'uncertainty = trident_sim.studies.uncertainty:main',
             'calibrate = trident_sim.studies.calibrate:main',
+            'reproduce = trident_sim.studies.reproduce:main',
         ],
     },
 )

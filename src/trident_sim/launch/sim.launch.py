@@ -1,6 +1,6 @@
 """Start the simulated robot with the packaged defaults (config/sim_node.yaml).
 
-    ros2 launch trident_sim sim.launch.py real_time_factor:=0.0
+    ros2 launch trident_sim sim.launch.py real_time_factor:=0.0 robot:=paper_fit
 
 (Not runnable on machines without launch_ros; the same node runs as ``ros2 run trident_sim
 sim_node --ros-args --params-file <share>/config/sim_node.yaml``.)
@@ -22,6 +22,13 @@ def generate_launch_description() -> LaunchDescription:
     return LaunchDescription([
         DeclareLaunchArgument('real_time_factor', default_value='1.0',
                               description='1 = real time, 0 = as fast as possible (+ /clock)'),
+        # A robot profile (docs/model.md#profiles): the name goes to params_file, which
+        # resolves it to trident_description's robot_NAME.yaml; a path works too.
+        DeclareLaunchArgument('robot', default_value='printed',
+                              description='robot profile: printed (the robot file) or '
+                              'paper_fit, or a robot-file overlay path'),
         Node(package='trident_sim', executable='sim_node', name='sim_node',
-             parameters=[config, {'real_time_factor': rtf}], output='screen'),
+             parameters=[config, {'real_time_factor': rtf,
+                                  'params_file': LaunchConfiguration('robot')}],
+             output='screen'),
     ])

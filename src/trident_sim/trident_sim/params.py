@@ -3,8 +3,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
 import math
+import re
 
-from trident_common.robot import Robot, RobotFileError, default_robot, load_robot
+from trident_common.robot import (
+    Robot,
+    RobotFileError,
+    default_robot,
+    load_robot,
+    robot_file_path,
+)
 
 JOINT_STOP_MODELS = ('spring_damper', 'none')
 
@@ -153,12 +160,35 @@ def motor_preset(motor: str) -> MotorPreset:
                          f'{", ".join(MOTOR_PRESETS)}') from None
 
 
+PROFILE_NAME = re.compile(r'[a-z][a-z0-9_]*')  # a profile name, not a path (no / or .)
+PRINTED = 'printed'  # the robot file as the paper prints it: no overlay
+
+
+def profile_path(name: str) -> str | None:
+    """Return the overlay of robot profile ``name``: ``robot_NAME.yaml`` beside the robot file.
+
+    'printed' is the robot file alone (None). docs/model.md#profiles.
+
+    :raises ParamError: for a profile that is not installed (the known ones named).
+    """
+    if name == PRINTED:
+        return None
+    config = robot_file_path().parent
+    path = config / f'robot_{name}.yaml'
+    if not path.is_file():
+        known = sorted(p.stem[len('robot_'):] for p in config.glob('robot_*.yaml'))
+        raise ParamError(f'robot profile {name!r} unknown (known: '
+                         f'{", ".join([PRINTED, *known])}; or give a robot-file overlay path)')
+    return str(path)
+
+
 def load_params(path: str | None = None, motor: str | None = None,
                 **overrides: float) -> RobotParams:
     """Load :class:`RobotParams` from the robot file, an overlay, a motor preset, ``overrides``.
 
     :param path: a robot-file overlay (partial ``robot.yaml``, see trident_common.robot)
-        merged onto the packaged robot and wall files; None for the packaged robot alone.
+        merged onto the packaged robot and wall files, or a profile name (``paper_fit``,
+        ``printed``: :func:`profile_path`); None for the packaged robot alone.
     :param motor: motor preset name ('50:1', '75:1', '100:1'); None: the installed motor.
     :param overrides: :class:`RobotParams` field values [SI] that replace the file's.
     :raises ParamError: for a missing file, an unknown key or a non-physical value.
@@ -167,6 +197,8 @@ def load_params(path: str | None = None, motor: str | None = None,
     for key in overrides:
         if key not in known:
             raise ParamError(f'unknown parameter {key!r} (known: {", ".join(sorted(known))})')
+    if path and PROFILE_NAME.fullmatch(path):
+        path = profile_path(path)
     try:
         robot = load_robot([path] if path else [])
     except RobotFileError as err:

@@ -114,7 +114,8 @@ class SimNode(Node):
         robot = default_robot()
         declare_parameters(self, [
             ('params_file', '', ParameterDescriptor(
-                description='robot-file overlay (partial trident_description robot.yaml); '
+                description='robot-file overlay (partial trident_description robot.yaml), '
+                'or a robot profile name (printed, paper_fit: docs/model.md#profiles); '
                 'empty = the packaged robot', read_only=True)),
             ('motor', robot.motor, ParameterDescriptor(
                 description=f'motor preset: {", ".join(robot.motor_names)}', read_only=True)),
