@@ -83,6 +83,33 @@ claims:
     place: 'paper, Results: about 50 deg gives negligible net vertical progress (reattachment costs 5-10 mm)'
     note: '"negligible": met when below 1 cm/s at 1.3 Hz, i.e. under 8 mm per pulse'
     role: predict
+  - id: model_peak_apex
+    what: peak apex rise of the parameter variation (880 points, drag, omega_E 500 deg/s)
+    metric: peak_apex_dy
+    value: 0.050
+    unit: m
+    pulse: {gamma_max: 90, omega_c: 1000, omega_e: 500, rest: 0.0}
+    kind: sweep
+    place: 'paper, Results: its model gives about 3 mm more than the experiments'' 47 mm peak'
+    role: model
+  - id: model_peak_gamma
+    what: gamma_max of that peak
+    metric: peak_gamma_max
+    value: 1.5707963267948966
+    unit: rad
+    pulse: {gamma_max: 90, omega_c: 1000, omega_e: 500, rest: 0.0}
+    kind: sweep
+    place: 'paper, Results: the peak at gamma_max 90 deg'
+    role: model
+  - id: model_peak_omega
+    what: omega_C of that peak
+    metric: peak_omega_c
+    value: 17.453292519943297
+    unit: rad/s
+    pulse: {gamma_max: 90, omega_c: 1000, omega_e: 500, rest: 0.0}
+    kind: sweep
+    place: 'paper, Results: the peak at omega_C about 1000 deg/s'
+    role: model
   - id: design_optimum_50
     what: drag-free apex rise of the 50:1 design vector
     metric: apex_dy

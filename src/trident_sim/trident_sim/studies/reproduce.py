@@ -23,6 +23,7 @@ import math
 import pathlib
 import sys
 
+import numpy as np
 import yaml
 
 from trident_common.pulse import Pulse
@@ -30,6 +31,7 @@ from trident_sim.model import simulate_jump
 from trident_sim.params import ParamError, RobotParams, load_params
 from trident_sim.studies.summary import METRICS, TableFit, TableRow, table_metrics
 
+SWEEP_METRICS = {'peak_apex_dy': 'm', 'peak_gamma_max': 'rad', 'peak_omega_c': 'rad/s'}
 PREDICT_TOLERANCE = 0.15  # a predicted claim is met within 15% of the paper's value
 DEG = math.pi / 180.0
 DEFAULT_PROFILES = ('printed', 'paper_fit')
@@ -103,7 +105,7 @@ def load_claims(path: str | pathlib.Path | None = None) -> list[Claim]:
     for k, c in enumerate((data or {}).get('claims', [])):
         cid = c.get('id', f'#{k}')
         try:
-            if c['metric'] not in METRICS:
+            if c['metric'] not in METRICS and c['metric'] not in SWEEP_METRICS:
                 raise ClaimsError(f'{path}: claim {cid}: unknown metric {c["metric"]!r}')
             sd = c.get('sd', c.get('sd_assumed'))
             out.append(Claim(cid, c['what'], c['metric'], float(c['value']), c['unit'],
@@ -199,9 +201,50 @@ class ClaimResult:
         return {'fit': 'fitted', 'predict': 'predicted'}[self.claim.role]
 
 
+# The paper's parameter variation: gamma_max 15..90 deg step 5 x omega_C 70..3850 deg/s step
+# 70 (880 points), with drag, at omega_E 500 deg/s (the experiments' extension rate).
+SWEEP_GAMMA = tuple(range(15, 91, 5))  # [deg]
+SWEEP_OMEGA = tuple(range(70, 3851, 70))  # [deg/s]
+SWEEP_OMEGA_E = 500.0  # [deg/s]
+
+
+@dataclass
+class Variation:
+    """One profile's parameter variation: the grid and its result columns (sweep.run_grid)."""
+
+    gamma: np.ndarray  # (G,) [rad]
+    omega: np.ndarray  # (W,) [rad/s]
+    columns: dict[str, np.ndarray]  # each (G * W,), gamma-major
+
+    def peak(self) -> tuple[float, float, float]:
+        """Return the highest apex rise [m] and where: gamma_max [rad], omega_C [rad/s]."""
+        dy = np.nan_to_num(self.columns['apex_dy_m'], nan=-np.inf)
+        k = int(np.argmax(dy))
+        return float(dy[k]), float(self.gamma[k // self.omega.size]), \
+            float(self.omega[k % self.omega.size])
+
+
+def variation(params: RobotParams, *, workers: int | None = None, cluster: str | None = None,
+              gammas: Sequence[float] = SWEEP_GAMMA, omegas: Sequence[float] = SWEEP_OMEGA
+              ) -> Variation:
+    """Run the paper's parameter variation for ``params`` on the study engine."""
+    from trident_sim.studies.sweep import run_grid
+
+    g = np.radians(np.asarray(gammas, float))
+    w = np.radians(np.asarray(omegas, float))
+    cols = run_grid(params, g, w, math.radians(SWEEP_OMEGA_E), workers=workers,
+                    cluster=cluster)
+    return Variation(g, w, cols)
+
+
 def reproduce(profiles: Sequence[str] = DEFAULT_PROFILES, claims: Sequence[Claim] | None = None,
-              only: Sequence[str] | None = None) -> list[ClaimResult]:
+              only: Sequence[str] | None = None, *, workers: int | None = None,
+              cluster: str | None = None, variations: dict | None = None
+              ) -> list[ClaimResult]:
     """Compute every claim under every profile (experiments: one table batch per profile).
+
+    Claims of kind 'sweep' run the paper's parameter variation on the study engine
+    (``workers``, ``cluster``); each profile's :class:`Variation` is put in ``variations``.
 
     :raises ParamError: an unknown profile. :raises ClaimsError: an unknown claim id.
     """
@@ -224,6 +267,15 @@ def reproduce(profiles: Sequence[str] = DEFAULT_PROFILES, claims: Sequence[Claim
         for k, c in enumerate(claims):
             if c.kind == 'model':
                 results[k].values[name] = design_value(c, params)
+        swept = [k for k, c in enumerate(claims) if c.kind == 'sweep']
+        if swept:
+            var = variation(params, workers=workers, cluster=cluster)
+            if variations is not None:
+                variations[name] = var
+            peak = dict(zip(('peak_apex_dy', 'peak_gamma_max', 'peak_omega_c'), var.peak(),
+                            strict=True))
+            for k in swept:
+                results[k].values[name] = peak[claims[k].metric]
     return results
 
 
@@ -234,6 +286,10 @@ def _fmt(value: float, unit: str) -> str:
         return f'{value * 1e3:.1f} mm'
     if unit == 'm/s':
         return f'{value * 1e2:.2f} cm/s'
+    if unit == 'rad':
+        return f'{math.degrees(value):.0f} deg'
+    if unit == 'rad/s':
+        return f'{math.degrees(value):.0f} deg/s'
     return f'{value:.3g}'
 
 
@@ -283,6 +339,58 @@ def plot_ratios(path: pathlib.Path, results: Sequence[ClaimResult], profiles: Se
     plt.close(fig)
 
 
+def plot_variation(path: pathlib.Path, var: Variation, profile: str) -> None:
+    """Contours of apex rise, lateral displacement, efficiency, vertical-to-lateral ratio."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    c = var.columns
+    dx = c['apex_dx_m']
+    with np.errstate(divide='ignore', invalid='ignore'):
+        ratio = np.where(dx != 0.0, c['apex_dy_m'] / np.abs(dx), np.nan)
+    panels = [('apex rise [mm]', c['apex_dy_m'] * 1e3), ('lateral [mm]', dx * 1e3),
+              ('efficiency [%]', c['efficiency'] * 1e2), ('vertical / lateral [-]', ratio)]
+    gw, gg = np.meshgrid(np.degrees(var.omega), np.degrees(var.gamma))
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True, sharey=True)
+    for ax, (label, values) in zip(axes.ravel(), panels, strict=True):
+        z = np.asarray(values, float).reshape(gg.shape)
+        cs = ax.contourf(gw, gg, np.ma.masked_invalid(z), levels=14, cmap='viridis')
+        fig.colorbar(cs, ax=ax)
+        ax.plot(gw.ravel(), gg.ravel(), '.', ms=1.5, color='0.6')
+        ax.set_title(f'{label}, {profile}', fontsize=9)
+    peak, pg, pw = var.peak()
+    axes[0, 0].plot(math.degrees(pw), math.degrees(pg), 'r*', ms=10)
+    for ax in axes[1]:
+        ax.set_xlabel('omega_C [deg/s]')
+    for ax in axes[:, 0]:
+        ax.set_ylabel('gamma_max [deg]')
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def plot_shape(path: pathlib.Path, profiles: Sequence[str]) -> None:
+    """Draw the joint angles of the peak jump (90 deg, 1000/500 deg/s) under each profile."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    pulse = Pulse(90 * DEG, 1000 * DEG, 500 * DEG, 0.0)
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    for name in profiles:
+        run = simulate_jump(profile_params(name), pulse)
+        g = np.degrees(run.series.gamma)
+        for j, style in ((0, '-'), (1, '--')):
+            ax.plot(run.series.t * 1e3, g[:, j], style, label=f'gamma{j + 1}, {name}')
+    ax.set_xlabel('time from pulse start [ms]')
+    ax.set_ylabel('joint angle [deg]')
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
 def format_report(results: Sequence[ClaimResult], profiles: Sequence[str], command: str,
                   figures: Sequence[str] = ()) -> str:
     """Return report.md: the claims table, with each value's place in the paper."""
@@ -322,6 +430,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--only', default=None, help='comma-separated claim ids (default: all)')
     p.add_argument('--claims', default=None, help='claims YAML (default: the packaged one)')
     p.add_argument('--no-plots', action='store_true')
+    p.add_argument('--workers', type=int, default=None,
+                   help='local worker processes of the parameter variation (default: cores)')
+    p.add_argument('--cluster', default=None,
+                   help='run the parameter variation on a Dask cluster (tcp://HOST:8786)')
     p.add_argument('--fit-profile', default=None, metavar='FILE',
                    help='instead: fit the paper_fit profile to the claims marked fit and '
                    'write its overlay to FILE (trident_description/config/robot_paper_fit.yaml)')
@@ -345,8 +457,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     profiles = [p.strip() for p in args.profiles.split(',') if p.strip()]
     only = [c.strip() for c in args.only.split(',')] if args.only else None
+    variations: dict = {}
     try:
-        results = reproduce(profiles, load_claims(args.claims), only)
+        results = reproduce(profiles, load_claims(args.claims), only, workers=args.workers,
+                            cluster=args.cluster, variations=variations)
     except (ParamError, ClaimsError) as err:
         print(f'reproduce: {err}', file=sys.stderr)
         return 1
@@ -357,6 +471,12 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_plots:
         plot_ratios(out / 'claims.png', results, profiles)
         figures.append('claims.png')
+        for name, var in variations.items():
+            plot_variation(out / f'variation_{name}.png', var, name)
+            figures.append(f'variation_{name}.png')
+        if only is None:
+            plot_shape(out / 'shape.png', profiles)
+            figures.append('shape.png')
     command = 'ros2 run trident_sim reproduce --out DIR' + (
         f' --profiles {args.profiles}' if args.profiles != ','.join(DEFAULT_PROFILES) else '') \
         + (f' --only {args.only}' if args.only else '')
