@@ -24,9 +24,9 @@ DEG = math.pi / 180
 LAB_KINDS = ((90, 1000, 900), (50, -2000, 900), (90, -1000, 500), (70, 1500, 700))
 
 
-# A rest just over the 0.1 s the net rise is averaged on: the model floats through the rest
-# (c_y 0.675 N > m*g'), and the stiff drag makes each simulated rest millisecond costly.
-def lab_pulses(n: int, rest_time: float = 0.12) -> list[Pulse]:
+# The model floats the head through the rest (c_y 0.675 N > m*g'); with rests just over the
+# 0.1 s the net rise is averaged on, 4 jumps no longer separate C_y from the slip (-0.984).
+def lab_pulses(n: int, rest_time: float = 0.3) -> list[Pulse]:
     return [Pulse(g * DEG, w * DEG, e * DEG, rest_time, id=k)
             for k, (g, w, e) in enumerate(LAB_KINDS[k % len(LAB_KINDS)] for k in range(n))]
 

@@ -97,7 +97,8 @@ def record_jumps(params: RobotParams, pulses: Sequence[Pulse], rng: np.random.Ge
         ys += [start[None], y, hold[None]]
         starts.append(t0 + lead_in)
         windows.append((t0 + lead_in, t0 + lead_in + duration, tr.t, tr.y))
-        t0 += lead_in + duration + 1e-6
+        # a gap of 0.1 ms, so that no sample grid lies within a rounding (TIE) of a window edge
+        t0 += lead_in + duration + 1e-4
         head = hold[0:2]
     t, y = np.concatenate(ts), np.concatenate(ys)
     t_joint = np.arange(0.0, t0, 1.0 / joint_rate)
