@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 import math
+import re
 
 from calibration_data import BASE, DEG, TRUTH
 import numpy as np
@@ -103,7 +104,10 @@ def test_a_jump_that_starts_while_the_robot_still_moves_is_skipped_or_flagged(la
     rec = recording_from_raw(moving, TRUTH)
     assert len(rec.jumps) == 3 and rec.not_still == 1
     assert 'pulse 1' in rec.skipped[0] and NOT_STILL in rec.skipped[0]
-    assert 'head 3.' in rec.skipped[0] and 'joints 2.' in rec.skipped[0]
+    # the travel reported: 3 mm and 2 deg, up to the markers' noise on the slope
+    head_mm = float(re.search(r'head ([0-9.]+) mm', rec.skipped[0]).group(1))
+    joint_deg = float(re.search(r'joints ([0-9.]+) deg', rec.skipped[0]).group(1))
+    assert 2.7 < head_mm < 3.3 and 1.9 < joint_deg < 2.1, rec.skipped[0]
     flagged = recording_from_raw(moving, TRUTH, still=Stillness(action='flag'))
     assert len(flagged.jumps) == 4 and flagged.skipped == [] and flagged.not_still == 1
     assert NOT_STILL in flagged.jumps[1].flags[0] and flagged.flagged == list(
