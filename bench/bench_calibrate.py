@@ -18,9 +18,9 @@ are printed, with the estimates of each (they must agree within their intervals)
 Oracle (benchcheck.py): the estimates of the per-point batches and of solve_ivp lie within the
 batched fit's 95% intervals of its estimates; the ratio solve_ivp / batched fails only below 1x.
 
-Run: ``python bench/bench_calibrate.py`` (``--jumps 30 --repeats 3``; ``--quick``: 8 jumps, one
-run each). With ``--coverage 20`` it runs the coverage study of the intervals instead (20 fits
-of C_y and slip on fresh recordings).
+Run: ``python bench/bench_calibrate.py`` (``--jumps 30 --repeats 3``; ``--quick``: 4 jumps with
+0.1 s rests at 200 Hz, one run each, without the solve_ivp fit). With ``--coverage 20`` it runs
+the coverage study of the intervals instead (20 fits of C_y and slip on fresh recordings).
 """
 from __future__ import annotations
 
@@ -172,13 +172,17 @@ def main() -> None:
     ap.add_argument('--coverage', type=int, default=0, metavar='TRIALS',
                     help='instead: the coverage study of the intervals over TRIALS fits of '
                     '5 jumps each (docs/calibration.md#checks)')
-    add_quick_flag(ap, '8 jumps, one run each')
+    add_quick_flag(ap, '4 jumps with 0.1 s rests at 200 Hz, batched vs one batch per point')
     args = ap.parse_args()
     if args.coverage:
         coverage_study(args.coverage, 5)
         return
     if args.quick:
-        args.jumps, args.repeats = 8, 1
+        # a simulated rest is most of a jump's cost (calibrate integrates through it): short
+        # rests and 200 Hz channels keep the three fits within bench-check's time
+        # (solve_ivp per jump, 4x slower, runs in the full mode only)
+        args.jumps, args.repeats, args.rest, args.joint_rate = 4, 1, 0.1, 200.0
+        args.ways = 'batched,one batch per point'
     oracle = Oracle('bench_calibrate')
     base = RobotParams()
     truth = RobotParams(c_y=1.5 * base.c_y, slip=0.007, tau_stall=0.85 * base.tau_stall)
