@@ -8,18 +8,27 @@ DRIVE_REVERSED timer), the two branches of the monitor.
 Timings are medians of --rounds rounds over --frames frames, in microseconds per frame (warm
 cache).
 
-    python bench/bench_health.py [--frames 20000] [--rounds 7]
+    python bench/bench_health.py [--frames 20000] [--rounds 7] [--quick]
+
+Oracle (bench/benchcheck.py): the monitor keeps up with 1 kHz telemetry, i.e. costs less than
+a frame period per frame on both branches (a cost that absurd would stall the reader thread);
+the ratio to ``to_sample`` is informative.
 """
 from __future__ import annotations
 
 import argparse
 import math
+import pathlib
 import statistics
+import sys
 import time
 
 from trident_driver.health import HealthMonitor
 from trident_driver.messages import StatusFlag, Telemetry
 from trident_driver.telemetry import to_sample
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from benchcheck import Oracle, add_quick_flag  # noqa: E402
 
 
 def stream(n: int, flags: int) -> list[Telemetry]:
@@ -49,7 +58,11 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     p.add_argument('--frames', type=int, default=20000)
     p.add_argument('--rounds', type=int, default=7)
+    add_quick_flag(p, '2000 frames, 3 rounds')
     opts = p.parse_args()
+    if opts.quick:
+        opts.frames, opts.rounds = 2000, 3
+    oracle = Oracle('bench_health')
     session = int(StatusFlag.HANDSHAKE)
     for name, flags in (('motors off', session),
                         ('enabled, held', session | int(StatusFlag.ENABLED))):
@@ -60,6 +73,9 @@ def main() -> None:
         print(f'{name:14}: HealthMonitor.update {health:.2f} us/frame, baseline to_sample '
               f'{sample:.2f} us/frame, ratio {health / sample:.2f}; at 1 kHz '
               f'{health * 1e-3:.2%} of a core')
+        oracle.check(f'{name}: the monitor keeps up at 1 kHz', health < 1000.0,
+                     f'{health:.2f} us per frame, a frame period is 1000 us')
+    oracle.finish()
 
 
 if __name__ == '__main__':
