@@ -250,15 +250,18 @@ def main() -> None:
         print(f'  ratio {label} / batched: {ratio:.1f}x')
     ref = results['batched']
     for label in ('one batch per point', 'solve_ivp per jump'):
+        if label not in results:
+            continue  # not run (--ways, or --quick without the solve_ivp fit)
         off = [f'{n} {abs(v - r) / (ref.t95 * sd):.2f}' for n, v, r, sd in
                zip(ref.names, results[label].estimate, ref.estimate, ref.std, strict=True)]
         inside = all(abs(v - r) <= ref.t95 * sd for v, r, sd in
                      zip(results[label].estimate, ref.estimate, ref.std, strict=True))
         oracle.check(f'{label} estimates within the batched 95% intervals', inside,
                      'distance / half-width: ' + ', '.join(off))
-    oracle.ratio('solve_ivp per jump / batched time',
-                 statistics.median(times['solve_ivp per jump'])
-                 / statistics.median(times['batched']))
+    if 'solve_ivp per jump' in times:
+        oracle.ratio('solve_ivp per jump / batched time',
+                     statistics.median(times['solve_ivp per jump'])
+                     / statistics.median(times['batched']))
     oracle.finish()
 
 
