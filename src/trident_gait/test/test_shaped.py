@@ -7,7 +7,7 @@ import pytest
 
 from trident_gait.displacement_map import DisplacementMap
 from trident_gait.planner import PlanError, PlannerConfig, Rect
-from trident_gait.shaped import Candidates, Lattice, LatticeSpec, plan_shaped
+from trident_gait.shaped import Candidates, Lattice, LatticeSpec, follow_plan, plan_shaped
 
 DEG = math.pi / 180.0
 G = np.array([30.0, 50.0, 70.0, 90.0]) * DEG
@@ -132,3 +132,47 @@ def test_a_goal_below_the_smallest_rise_or_unreachable_is_refused():
         plan_shaped((0.0, 0.0), (0.0, -0.1), m, Lattice(m), config=config)
     with pytest.raises(PlanError, match='pulse budget'):
         plan_shaped((0.0, 0.0), (0.0, 0.9), m, Lattice(m), config=config, budget=3)
+
+
+def test_a_jump_inside_its_spread_keeps_the_plan_and_one_outside_is_searched_again():
+    m = model()
+    config = PlannerConfig(tolerance=0.01)
+    block = Rect(-0.06, 0.12, 0.06, 0.22)
+    goal = (0.0, 0.40)
+    plan = plan_shaped((0.0, 0.0), goal, m, Lattice(m), [block], config)
+    assert plan.pulses >= 3
+    first = plan.steps[0]
+    # landed 0.5 mm off the predicted end, away from the block (inside 2 sigma of a 1 mm
+    # spread): the rest is kept; the swing past the block's corner has no room to spare
+    near = (first.end[0] - 0.0005, first.end[1])
+    kept = follow_plan(plan, near, goal, m, [block], config)
+    assert kept is not None
+    assert [s.shape for s in kept.steps] == [s.shape for s in plan.steps[1:]]
+    assert kept.steps[0].start == near
+    for step in kept.steps:  # the same rules as the search: clear swing, never above the goal
+        grow = config.obstacle_margin + config.overshoot_sigmas * math.hypot(*step.spread)
+        assert not block.inflated(grow).hits_segment(step.start, step.end)
+        assert step.end[1] + config.overshoot_sigmas * step.spread[1] <= goal[1] + 0.01
+    assert kept.error + config.overshoot_sigmas * math.hypot(*kept.steps[-1].spread) <= 0.01
+    assert follow_plan(plan, (first.end[0] + 0.0005, first.end[1]), goal, m, [block],
+                       config) is None  # as far off, toward the block: the swing would touch
+    # 2 cm off: outside the spread, so the caller searches again
+    assert follow_plan(plan, (first.end[0] + 0.02, first.end[1]), goal, m, [block],
+                       config) is None
+    # inside the spread but the rest would now swing through the block: refused
+    assert follow_plan(plan, near, goal, m, [Rect(-0.3, 0.0, 0.3, 0.39)], config) is None
+    # a budget smaller than the rest: refused
+    assert follow_plan(plan, near, goal, m, [block], config, budget=plan.pulses - 2) is None
+
+
+def test_the_last_pulse_is_reshaped_to_land_from_where_the_head_is():
+    m = model()
+    config = PlannerConfig(tolerance=0.01)
+    goal = (-0.12, 0.1)
+    plan = plan_shaped((0.0, 0.0), goal, m, Lattice(m), config=config)
+    assert plan.pulses == 2
+    first = plan.steps[0]
+    near = (first.end[0] - 0.001, first.end[1] + 0.001)
+    kept = follow_plan(plan, near, goal, m, config=config)
+    assert kept is not None and kept.pulses == 1
+    assert kept.error < 0.002  # reshaped onto the goal from the measured head

@@ -205,6 +205,7 @@ class AdaptiveMap:
         # map's spread everywhere, in proportion to the step)
         self.rel_var = 0.0
         self.jumps = 0
+        self._corr: tuple[int, DisplacementMap] | None = None  # (jumps, correction map)
 
     def _corners(self, shape: Shape) -> list[tuple[tuple[int, int, int], float]]:
         """Return the grid corners around ``shape`` and their linear interpolation weights."""
@@ -240,17 +241,22 @@ class AdaptiveMap:
         res = (n * self.res + k * prior) / (n + k)
         return res, self.var
 
+    def _correction_map(self) -> DisplacementMap:
+        """Return the correction as a map, built once per learnt jump (planning asks often)."""
+        if self._corr is None or self._corr[0] != self.jumps:
+            res, var = self._correction()
+            self._corr = (self.jumps, DisplacementMap(
+                self.base.gamma_max, self.base.omega_c, self.base.omega_e, res[..., 0],
+                res[..., 1], np.sqrt(var[..., 0]), np.sqrt(var[..., 1])))
+        return self._corr[1]
+
     def predict_arrays(self, gamma_max: np.ndarray, omega_c: np.ndarray,
                        omega_e: np.ndarray) -> np.ndarray:
         """Return (N, 4) rows dx, dy, dx_std, dy_std [m], corrected by what was learnt."""
         out = self.base.predict_arrays(gamma_max, omega_c, omega_e)
         if self.jumps == 0:
             return out
-        res, var = self._correction()
-        corr = DisplacementMap(self.base.gamma_max, self.base.omega_c, self.base.omega_e,
-                               res[..., 0], res[..., 1], np.sqrt(var[..., 0]),
-                               np.sqrt(var[..., 1]))
-        delta = corr.predict_arrays(gamma_max, omega_c, omega_e)
+        delta = self._correction_map().predict_arrays(gamma_max, omega_c, omega_e)
         out[:, 0] += delta[:, 0]  # mirrored by the sign like the map's dx
         out[:, 1] += delta[:, 1]
         rel = self.rel_var * self.global_count / (self.global_count + self.prior_weight)

@@ -14,7 +14,10 @@ when
 The landing rule: a plan ends with a pulse whose predicted end, grown by its spread, lies inside
 the tolerance; the last pulse is then shaped continuously (a least-squares solve on the map) to
 land on the goal. A tolerance finer than the most precise pulse of the map is refused at once.
-The loop replans from the measured head after every jump, so only the first pulse is sent.
+The loop sends only the first pulse and looks again at the measured head after every jump. A
+head that landed inside its pulse's spread keeps the rest of its plan (:func:`follow_plan`:
+the steps re-predicted from where it is, checked against the same rules); only a jump that
+leaves its spread, or a plan the check refuses, is searched again.
 """
 from __future__ import annotations
 
@@ -353,3 +356,48 @@ def _land(steps: list[ShapedStep], goal: Point, model: AdaptiveMap | Displacemen
             *last.spread)) and end[1] + sigmas * pred.spread.dy <= goal[1] + config.tolerance:
         steps[-1] = ShapedStep(shape, last.start, end, (pred.spread.dx, pred.spread.dy))
     return steps
+
+
+def follow_plan(plan: ShapedPlan, position: Point, goal: Point,
+                model: AdaptiveMap | DisplacementMap, obstacles: Sequence[Rect] = (),
+                config: PlannerConfig = PlannerConfig(), budget: int | None = None
+                ) -> ShapedPlan | None:
+    """Return the rest of ``plan`` after its first pulse, from the measured ``position``.
+
+    The search is the costly part of planning and a jump that lands where it was predicted
+    changes nothing it decided, so the remaining shapes are kept: re-predicted on the (adapted)
+    ``model`` from ``position`` and held to the search's rules (swing clear of the obstacles
+    and inside the wall, never above the goal, the last pulse landing within the tolerance;
+    the pulse about to be sent last is reshaped to land, as the search does).
+
+    :return: the plan to follow, or None when the head left the first pulse's spread or the
+        rest breaks a rule (the caller searches again)
+    """
+    budget = config.max_pulses if budget is None else budget
+    sigmas, tol = config.overshoot_sigmas, config.tolerance
+    if plan.pulses < 2 or plan.pulses - 1 > budget:
+        return None
+    sent = plan.steps[0]
+    if math.dist(position, sent.end) > sigmas * math.hypot(*sent.spread):
+        return None
+    rest = plan.steps[1:]
+    rows = model.predict_arrays(np.array([s.shape.gamma_max for s in rest]),
+                                np.array([s.shape.omega_c for s in rest]),
+                                np.array([s.shape.omega_e for s in rest]))
+    steps, p, w = [], position, config.wall
+    for old, (dx, dy, sx, sy) in zip(rest, rows, strict=True):
+        q = (p[0] + float(dx), p[1] + float(dy))
+        step = ShapedStep(old.shape, p, q, (abs(float(sx)), abs(float(sy))))
+        grow = config.obstacle_margin + sigmas * math.hypot(*step.spread)
+        if q[1] + sigmas * step.spread[1] > goal[1] + tol or not w.contains(q) or \
+                any(ob.inflated(grow).hits_segment(p, q) for ob in obstacles):
+            return None
+        steps.append(step)
+        p = q
+    if len(steps) == 1:
+        steps = _land(steps, goal, model, config, obstacles)
+    end = steps[-1].end
+    err = math.dist(end, goal)
+    if err + sigmas * math.hypot(*steps[-1].spread) > tol:
+        return None
+    return ShapedPlan(tuple(steps), end, err)

@@ -19,7 +19,14 @@ from trident_gait.planner import (
     plan_path,
 )
 from trident_gait.regimes import GaitSettings, GaitSpec, Regime, active_duration
-from trident_gait.shaped import Lattice, LatticeSpec, ShapedPlan, ShapedStep, plan_shaped
+from trident_gait.shaped import (
+    Lattice,
+    LatticeSpec,
+    ShapedPlan,
+    ShapedStep,
+    follow_plan,
+    plan_shaped,
+)
 
 STEER_REGIMES = (Regime.VERTICAL, Regime.LATERAL_LEFT, Regime.LATERAL_RIGHT)
 
@@ -156,6 +163,7 @@ class ShapedSession:
         self.start = start
         self.plan = plan_shaped(start, goal, model, self.lattice, self.obstacles, config,
                                 self.max_pulses)
+        self.searches = 1  # full searches; a jump inside its spread keeps the plan
 
     @property
     def estimated_total(self) -> int:
@@ -185,8 +193,11 @@ class ShapedSession:
                                 f'{dist:.3f} m from the goal')
         try:
             if self.pulses_sent or position != self.start:  # the first plan is from here
-                self.plan = plan_shaped(position, self.goal, self.model, self.lattice,
-                                        self.obstacles, self.config, left)
+                kept = follow_plan(self.plan, position, self.goal, self.model, self.obstacles,
+                                   self.config, left) if self.plan is not None else None
+                self.searches += kept is None
+                self.plan = kept or plan_shaped(position, self.goal, self.model, self.lattice,
+                                                self.obstacles, self.config, left)
         except PlanError as err:
             return self._finish(False, f'{err} ({dist:.3f} m from the goal)')
         step = self.plan.first
