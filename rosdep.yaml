@@ -34,6 +34,10 @@ python3-pytest-rerunfailures:
   ubuntu:
     apt:
       packages: [python3-pytest-rerunfailures]
+python3-pytest-xdist:
+  ubuntu:
+    apt:
+      packages: [python3-pytest-xdist]
 python3-pytransform3d-pip:
   ubuntu:
     pip:

@@ -88,7 +88,7 @@ QUICK = ('idle-1', 'steer-1')
 FLOOR_SCRIPT = textwrap.dedent("""
     import sys
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from geometry_msgs.msg import PoseStamped
     from sensor_msgs.msg import JointState
     from trident_common_ros import qos
@@ -103,8 +103,8 @@ FLOOR_SCRIPT = textwrap.dedent("""
     executor.add_node(node)
     try:
         executor.spin()
-    except KeyboardInterrupt:
-        pass
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass  # SIGINT, or the context shut down by rclpy's own signal handler
 """)
 
 

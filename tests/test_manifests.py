@@ -45,8 +45,10 @@ ROSDEP_KEY = {
     'pytransform3d': 'python3-pytransform3d-pip',
     'lxml': 'python3-lxml',
 }
-# pytest plugins the suite needs without importing them (pyproject's timeout, make test's reruns)
-PYTEST_PLUGINS = ('python3-pytest-timeout', 'python3-pytest-rerunfailures')
+# pytest plugins the suite needs without importing them (pyproject's timeout, make test's reruns
+# and its workers)
+PYTEST_PLUGINS = ('python3-pytest-timeout', 'python3-pytest-rerunfailures',
+                  'python3-pytest-xdist')
 # ROS packages whose import name is their package name
 ROS_PACKAGES = {'rclpy', 'launch', 'launch_ros', 'ament_index_python', 'rosidl_runtime_py'}
 # imports that come with the interpreter or the build tool, never declared

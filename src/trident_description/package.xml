@@ -31,6 +31,7 @@
   <test_depend>python3-numpy</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-pytest-rerunfailures</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
   <!-- an independent URDF parser and kinematics for the tests (pip: pytransform3d) -->
   <test_depend>python3-pytransform3d-pip</test_depend>
   <test_depend>python3-lxml</test_depend>

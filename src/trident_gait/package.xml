@@ -29,6 +29,7 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-pytest-rerunfailures</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
   <!-- make_table runs trident_sim sweep / reads its uncertainty study -->
   <test_depend>trident_sim</test_depend>
 

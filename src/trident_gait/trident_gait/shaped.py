@@ -34,6 +34,8 @@ from trident_gait.planner import PlanError, PlannerConfig, Point, Rect, check_go
 
 DEG = math.pi / 180.0
 HEURISTIC_DIRECTIONS = 12  # directions of the support-function lower bound (upper half plane)
+JAC_STEP = np.array([1e-4, 1e-3])  # [rad, rad/s], the landing solve's difference steps
+SORT_SPAN = 1 << 23  # [um], distances to the goal this far apart still order within a cell
 
 
 @dataclass(frozen=True)
@@ -76,6 +78,8 @@ class ShapedPlan:
     error: float  # [m]
     expanded: int = field(default=0, compare=False)  # positions expanded by the search
     seconds: float = field(default=0.0, compare=False)  # planning time
+    # [m], a last pulse ending this near the goal lands once reshaped (the landing rule)
+    capture: float = field(default=0.0, compare=False)
 
     @property
     def pulses(self) -> int:
@@ -263,7 +267,7 @@ def plan_shaped(start: Point, goal: Point, model: AdaptiveMap | DisplacementMap,
             steps = _land(steps, goal, model, config, obstacles)
             end = steps[-1].end
             return ShapedPlan(tuple(steps), end, math.dist(end, goal), expanded,
-                              time.perf_counter() - began)
+                              time.perf_counter() - began, capture)
         ii, jj = np.nonzero(ok)
         if ii.size == 0:
             over_budget = False
@@ -273,7 +277,10 @@ def plan_shaped(start: Point, goal: Point, model: AdaptiveMap | DisplacementMap,
         dist = np.hypot(qq[:, 0] - g[0], qq[:, 1] - g[1])
         cells = np.floor(qq / spec.cell).astype(np.int64)
         key = cells[:, 0] * 1_000_003 + cells[:, 1]
-        order = np.lexsort((dist, key))
+        # one sort of one int64 key (cell, then distance in um) instead of a lexsort of two:
+        # this sort is most of a plan's time
+        order = np.argsort(key * SORT_SPAN + np.minimum(dist * 1e6, SORT_SPAN - 1).astype(
+            np.int64))
         first = np.ones(order.size, bool)
         first[1:] = key[order][1:] != key[order][:-1]
         chosen = order[first]
@@ -335,11 +342,19 @@ def _land(steps: list[ShapedStep], goal: Point, model: AdaptiveMap | Displacemen
         row = model.predict_arrays(x[0], sign * x[1], e)[0]
         return (row[:2] - target) * 1000.0  # [mm]: well scaled for the solver
 
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        # both forward differences in one prediction (the map is piecewise linear); a step
+        # that would leave the bounds is taken backward
+        h = np.where(x + JAC_STEP <= hi, JAC_STEP, -JAC_STEP)
+        rows = model.predict_arrays(np.array([x[0], x[0] + h[0], x[0]]),
+                                    sign * np.array([x[1], x[1], x[1] + h[1]]), e)
+        return (rows[1:, :2] - rows[0, :2]).T * 1000.0 / h
+
     x0 = np.array([last.shape.gamma_max, abs(last.shape.omega_c)])
     lo = np.array([b['gamma_max'][0], b['omega_c'][0]])
     hi = np.array([max(b['gamma_max'][1], lo[0] + 1e-9), max(b['omega_c'][1], lo[1] + 1e-9)])
     try:
-        sol = least_squares(residual, np.clip(x0, lo, hi), bounds=(lo, hi),
+        sol = least_squares(residual, np.clip(x0, lo, hi), jac=jacobian, bounds=(lo, hi),
                             x_scale=np.array([0.1, 5.0]), max_nfev=12)
     except ValueError:
         return steps
@@ -394,10 +409,11 @@ def follow_plan(plan: ShapedPlan, position: Point, goal: Point,
             return None
         steps.append(step)
         p = q
+    # the search's landing rule: inside the tolerance with its spread, or near enough that
+    # reshaping the last pulse (when it is the one sent) lands it
+    if math.dist(p, goal) > max(tol - sigmas * math.hypot(*steps[-1].spread), plan.capture):
+        return None
     if len(steps) == 1:
         steps = _land(steps, goal, model, config, obstacles)
     end = steps[-1].end
-    err = math.dist(end, goal)
-    if err + sigmas * math.hypot(*steps[-1].spread) > tol:
-        return None
-    return ShapedPlan(tuple(steps), end, err)
+    return ShapedPlan(tuple(steps), end, math.dist(end, goal), capture=plan.capture)
