@@ -304,7 +304,7 @@ class Device:
         """Open a session (first: the golden HELLO of the vectors file); return VERSION."""
         n = len(self.of('VERSION'))
         if self.seq == 0:
-            self.write(b'\x00' + GOLDEN['hello'])  # seq 0
+            self.write(b'\x00' + GOLDEN[f'hello_v{VERSION_NUMBER}'])  # seq 0
             self.seq = 1
         else:
             self.send('HELLO', protocol_version=VERSION_NUMBER)
@@ -688,6 +688,57 @@ def check_joint_limit_trip_and_enable_order(dev: Device) -> None:
     assert dev.wait(lambda: not dev.telemetry().fields['flags'] & FLAG['JOINT_LIMIT'], 3.0)
     dev.expect(dev.send('ENABLE'), None)
 
+
+def check_runaway_trip(dev: Device) -> None:
+    """On a device with joint 1's encoder reversed: a pulse runs away, RUNAWAY trips it."""
+    version = dev.handshake().fields
+    dev.expect(dev.send('CONFIG', telemetry_rate_hz=200, watchdog_ms=2000), None)
+    dev.expect(dev.send('ENABLE'), None)
+    n = len(dev.received)
+    dev.expect(dev.send('PULSE', **pulse(0.5, 2.0, 2.0, rest_time=1.0, pulse_id=8)), None)
+
+    def aborted() -> Message | None:
+        return next((m for m in dev.received[n:] if m.name == 'PULSE_EVENT'
+                     and m.fields['phase'] == PHASE['ABORTED']), None)
+    assert dev.wait(lambda: aborted() is not None, 2.0), 'no ABORTED: the runaway ran on'
+    assert aborted().fields['reason'] == ABORT['RUNAWAY'], aborted()
+    assert any(m.name == 'LOG' and m.fields['level'] == 3 for m in dev.received[n:]), 'no LOG'
+    t = dev.telemetry().fields
+    assert t['flags'] & FLAG['RUNAWAY'] and not t['flags'] & FLAG['ENABLED'], t
+    scale = 2 * math.pi / version['counts_per_rev']
+    peak = max(abs(m.fields['count1']) * scale for m in dev.received[n:]
+               if m.name == 'TELEMETRY')
+    assert peak < version['joint_limit_hi'], f'tripped at {math.degrees(peak):.1f} deg only'
+    dev.expect(dev.send('ENABLE'), None)  # ENABLE clears the flag
+    assert dev.wait(lambda: not dev.telemetry().fields['flags'] & FLAG['RUNAWAY'], 1.0)
+    dev.expect(dev.send('DISABLE'), None)
+
+
+def check_undervoltage_refuses_enable(dev: Device) -> None:
+    """On a device whose battery is below the cutoff: flag UNDERVOLTAGE, ENABLE BAD_VALUE."""
+    dev.handshake()
+    t = dev.telemetry().fields
+    assert t['flags'] & FLAG['UNDERVOLTAGE'] and not t['flags'] & FLAG['LOW_VOLTAGE'], t
+    n = len(dev.received)
+    dev.expect(dev.send('ENABLE'), 'BAD_VALUE')
+    assert dev.wait(lambda: any(m.name == 'LOG' and m.fields['level'] == 3
+                                for m in dev.received[n:]), 1.0), 'no LOG ERROR'
+
+
+def check_current_offset_flag(dev: Device) -> None:
+    """On a device with a current sensor off zero: flag CURRENT_OFFSET, ENABLE still ACKed."""
+    dev.handshake()
+    assert dev.wait(lambda: dev.telemetry().fields['flags'] & FLAG['CURRENT_OFFSET'], 1.0)
+    dev.expect(dev.send('ENABLE'), None)
+    dev.expect(dev.send('DISABLE'), None)
+
+
+# Checks that need a device started with a fault (both implementations take these flags).
+FAULT_CHECKS = {
+    check_runaway_trip: ['--reverse-encoder', '1'],
+    check_undervoltage_refuses_enable: ['--battery-voltage', '8.5'],
+    check_current_offset_flag: ['--current-offset', '1=0.3'],
+}
 
 CHECKS = [check_boot_byte, check_handshake, check_version_mismatch, check_nack_precedence,
           check_range_boundaries, check_watchdog, check_estop_latch, check_framing_errors,

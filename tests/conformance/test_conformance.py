@@ -6,6 +6,7 @@ core behind its C ABI) each get a fresh device per check, on their own pty.
 from __future__ import annotations
 
 from collections.abc import Iterator
+import contextlib
 import fcntl
 import importlib.util
 import pathlib
@@ -70,22 +71,35 @@ def _joint_mover(kind: str, proc: subprocess.Popen, control: pathlib.Path):
 @pytest.fixture(params=['fw_host', 'emulator'])
 def device(request, tmp_path) -> Iterator[object]:
     """A freshly booted device of each implementation, and a host session on its pty."""
+    with _device(request, tmp_path, request.param, []) as dev:
+        yield dev
+
+
+@pytest.fixture(params=['fw_host', 'emulator'])
+def kind(request) -> str:
+    """Which implementation: the C++ host build or the emulator."""
+    return request.param
+
+
+@contextlib.contextmanager
+def _device(request, tmp_path, kind: str, flags: list[str]) -> Iterator[object]:
+    """Start a device of ``kind`` with ``flags``; yield a host session on its pty."""
     control = pathlib.Path(tempfile.gettempdir()) / f'trident-control-{uuid.uuid4().hex[:12]}'
-    if request.param == 'fw_host':
-        cmd = [str(request.getfixturevalue('fw_host_binary'))]
+    if kind == 'fw_host':
+        cmd = [str(request.getfixturevalue('fw_host_binary')), *flags]
     else:
-        cmd = [sys.executable, str(EMULATOR), '--control', str(control)]
+        cmd = [sys.executable, str(EMULATOR), '--control', str(control), *flags]
     log = open(tmp_path / 'device.log', 'wb')
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=log)
     try:
         assert select.select([proc.stdout], [], [], 20.0)[0], 'device printed no PTY line'
         line = proc.stdout.readline().decode()
-        if request.param == 'emulator':
+        if kind == 'emulator':
             line = proc.stdout.readline().decode()  # PTY follows CONTROL
         assert line.startswith('PTY '), line
         dev = conformance.Device(line.split()[1])
-        dev.tick_locked = request.param == 'emulator'  # it stamps each tick's due time
-        dev.force_joint = _joint_mover(request.param, proc, control)
+        dev.tick_locked = kind == 'emulator'  # it stamps each tick's due time
+        dev.force_joint = _joint_mover(kind, proc, control)
         try:
             yield dev
         finally:
@@ -105,6 +119,13 @@ def device(request, tmp_path) -> Iterator[object]:
 @pytest.mark.parametrize('check', conformance.CHECKS, ids=lambda c: c.__name__[6:])
 def test_conformance(device, check):
     check(device)
+
+
+@pytest.mark.parametrize('check', list(conformance.FAULT_CHECKS), ids=lambda c: c.__name__[6:])
+def test_conformance_with_a_fault(request, tmp_path, kind, check):
+    """The protocol 3 trips and flags, each on a device started with its fault."""
+    with _device(request, tmp_path, kind, conformance.FAULT_CHECKS[check]) as dev:
+        check(dev)
 
 
 def test_fuzz_2000_frames(device):

@@ -23,12 +23,17 @@ struct PlantParams {
   double v_battery = 11.1;      // [V], 3S LiPo at rest
   double r_battery = 0.05;      // [ohm], pack + wiring sag
   double hard_stop = 100.0 * M_PI / 180.0;  // [rad], mechanical stop beyond the trip angle
+  // Wiring faults (trident_fw_host's flags, as the emulator's BoardFaults): -1 = that
+  // encoder's A/B or that motor's leads swapped; a current sensor reading off by an offset.
+  int encoder_sign[2] = {1, 1};
+  int motor_sign[2] = {1, 1};
+  double current_offset[2] = {0.0, 0.0};  // [A]
 };
 
 class Plant {
  public:
   explicit Plant(const PlantParams &p = PlantParams{}, const MotorParams &m = MotorParams{})
-      : p_(p), m_(m) {}
+      : p_(p), m_(m), bus_(p.v_battery) {}
 
   // Integrate `dt` [s] with the drive outputs held (zero-order hold, like the PWM).
   void step(double dt, const Outputs &out) {
@@ -41,9 +46,9 @@ class Plant {
         double tau = -p_.viscous * rate_[j] - p_.drag * std::tanh(rate_[j] / p_.drag_eps);
         current_[j] = 0.0;
         if (out.drive_enable) {
-          const double v_applied = out.duty[j] * bus_;
+          const double v_applied = p_.motor_sign[j] * out.duty[j] * bus_;
           const double tau_motor = m_.tau_stall * v_applied / m_.v_motor - slope * rate_[j];
-          current_[j] = tau_motor / m_.k_t;
+          current_[j] = p_.motor_sign[j] * tau_motor / m_.k_t;  // the sensor is before the leads
           tau += tau_motor;
         }
         total_current += std::fabs(current_[j]);
@@ -62,8 +67,9 @@ class Plant {
   Sensors sensors() const {
     Sensors s;
     for (int j = 0; j < 2; ++j) {
-      s.count[j] = static_cast<int32_t>(std::floor(gamma_[j] / kRadPerCount));
-      s.current[j] = static_cast<float>(current_[j]);
+      s.count[j] = p_.encoder_sign[j] *
+                   static_cast<int32_t>(std::floor(gamma_[j] / kRadPerCount));
+      s.current[j] = static_cast<float>(current_[j] + p_.current_offset[j]);
     }
     s.bus_voltage = static_cast<float>(bus_);
     return s;
@@ -83,7 +89,7 @@ class Plant {
   double gamma_[2] = {0.0, 0.0};  // [rad]
   double rate_[2] = {0.0, 0.0};   // [rad/s]
   double current_[2] = {0.0, 0.0};  // [A]
-  double bus_ = PlantParams{}.v_battery;  // [V]
+  double bus_;  // [V]
 };
 
 }  // namespace host

@@ -2,12 +2,16 @@
 // (or any tty/FIFO path) against a simple motor + encoder plant, at 1 kHz real time.
 //
 //   trident_fw_host [--port PATH] [--link PATH] [--duration S] [--inertia J]
+//                   [--reverse-encoder J] [--reverse-motor J] [--current-offset J=AMPS]
+//                   [--battery-voltage V]
 //
 // Without --port it creates a pty and prints "PTY <slave path>" on stdout; --link also makes a
 // symlink to it (e.g. /tmp/trident). Firmware LOG text is echoed to stderr. SIGINT/SIGTERM
 // stop it. Fault injection for tests: SIGUSR1 toggles a cut host->firmware line (received
 // bytes are discarded), to starve the heartbeat watchdog while the host keeps running; SIGUSR2
 // toggles joint 2 forced against its -100 deg mechanical stop (as by a hand), and back to 0.
+// The wiring faults (the emulator's flags of the same names) are set at start: a swapped
+// encoder A/B or motor leads of joint J, a current sensor off by AMPS, the battery at V volts.
 #include <fcntl.h>
 #include <signal.h>
 #include <termios.h>
@@ -38,11 +42,13 @@ struct Options {
   std::string link;
   double duration = 0.0;  // [s], 0 = until signalled
   double inertia = 0.0;   // [kg*m^2], 0 = plant default
+  trident::host::PlantParams plant;  // with the wiring faults of the flags
 };
 
 [[noreturn]] void usage(const char *argv0, const char *why) {
   std::fprintf(stderr, "%s: %s\nusage: %s [--port PATH] [--link PATH] [--duration S] "
-               "[--inertia KG_M2]\n", argv0, why, argv0);
+               "[--inertia KG_M2] [--reverse-encoder J] [--reverse-motor J] "
+               "[--current-offset J=AMPS] [--battery-voltage V]\n", argv0, why, argv0);
   std::exit(2);
 }
 
@@ -63,6 +69,20 @@ Options parse(int argc, char **argv) {
     } else if (a == "--inertia") {
       o.inertia = std::strtod(v, &end);
       if (*end != '\0' || !(o.inertia > 0)) usage(argv[0], "--inertia needs kg*m^2 > 0");
+    } else if (a == "--reverse-encoder" || a == "--reverse-motor") {
+      const int j = v[0] - '1';
+      if ((j != 0 && j != 1) || v[1] != '\0') usage(argv[0], (a + " needs joint 1 or 2").c_str());
+      (a == "--reverse-encoder" ? o.plant.encoder_sign : o.plant.motor_sign)[j] = -1;
+    } else if (a == "--current-offset") {
+      const int j = v[0] - '1';
+      if ((j != 0 && j != 1) || v[1] != '=') usage(argv[0], "--current-offset needs J=AMPS");
+      o.plant.current_offset[j] = std::strtod(v + 2, &end);
+      if (*end != '\0') usage(argv[0], "--current-offset needs J=AMPS");
+    } else if (a == "--battery-voltage") {
+      o.plant.v_battery = std::strtod(v, &end);
+      if (*end != '\0' || !(o.plant.v_battery >= 0)) {
+        usage(argv[0], "--battery-voltage needs volts >= 0");
+      }
     } else {
       usage(argv[0], ("unknown option " + a).c_str());
     }
@@ -150,7 +170,7 @@ int main(int argc, char **argv) {
   std::printf("PTY %s\n", path.c_str());
   std::fflush(stdout);
 
-  trident::host::PlantParams pp;
+  trident::host::PlantParams pp = opt.plant;
   if (opt.inertia > 0) pp.inertia = opt.inertia;
   trident::host::Plant plant(pp);
   static trident::Firmware fw;  // static: 9 KB of rings stay off the stack

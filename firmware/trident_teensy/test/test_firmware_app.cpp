@@ -80,7 +80,7 @@ TEST(hello_answers_version_and_opens_a_session) {
   l.open_session();
   const auto v = l.all<Version>();
   CHECK_EQ(v.size(), 1u);
-  CHECK_EQ(v[0].protocol_version, 2);
+  CHECK_EQ(v[0].protocol_version, 3);
   CHECK_EQ(v[0].counts_per_rev, 909.72f);
   CHECK_EQ(v[0].joint_limit_hi, kPi / 2);
   CHECK_EQ(v[0].joint_limit_lo, -kPi / 2);
@@ -432,4 +432,83 @@ TEST(random_bytes_never_enable_the_motors_or_break_the_stream) {
   l.send_raw({0x00});  // end the noise's partial frame, as a host does after opening the port
   const uint16_t s = l.exchange(Enable{});
   CHECK(l.acked(s));  // and it still listens
+}
+
+TEST(a_joint_speeding_away_against_the_torque_trips_runaway_but_an_overshoot_does_not) {
+  FwLink l;
+  l.open_session();
+  l.exchange(Enable{});
+  // Overshoot: joint 1 moves out from 10 deg, slowing down (the PD brakes it): no trip.
+  double g = 10.0 * kDeg, w = 2.0;
+  for (int t = 0; t < 100; ++t) {
+    w = std::max(0.0, w - 0.05);
+    g += w * 1e-3;
+    l.sensors.count[0] = static_cast<int32_t>(g / kRadPerCount);
+    l.tick();
+  }
+  CHECK(l.fw.enabled());
+  // Runaway: out from there, faster and faster (a reversed loop's exponential growth).
+  const uint16_t p = l.send(pulse(9, 45, 45, 45, 5.0f));
+  l.tick();
+  CHECK(l.acked(p));
+  g = -10.0 * kDeg;  // the pulse commands gamma_c > 0; joint 1 runs to -
+  for (int t = 0; t < 100 && l.fw.enabled(); ++t) {
+    g *= std::exp(1e-3 / 0.035);
+    l.sensors.count[0] = static_cast<int32_t>(g / kRadPerCount);
+    l.tick();
+  }
+  CHECK(!l.fw.enabled());
+  CHECK(g > -60.0 * kDeg);
+  CHECK((l.fw.flags() & kFlagRunaway) != 0);
+  CHECK(l.any_log_contains("joint 1 ran away"));
+  CHECK_EQ(l.last<PulseEventMsg>().reason, static_cast<uint8_t>(AbortReason::kRunaway));
+}
+
+TEST(a_bus_below_the_cutoff_trips_undervoltage_after_the_filter_and_refuses_enable) {
+  FwLink l;
+  l.open_session();
+  l.exchange(Enable{});
+  l.sensors.bus_voltage = 5.0f;  // a 20 ms dip (a loose connector) is filtered out
+  for (int t = 0; t < 20; ++t) l.tick();
+  l.sensors.bus_voltage = 11.1f;
+  l.tick(200);
+  CHECK(l.fw.enabled());
+  CHECK((l.fw.flags() & kFlagUndervoltage) == 0);
+  const uint16_t p = l.send(pulse(3, 45, 45, 45, 5.0f));
+  l.tick();
+  CHECK(l.acked(p));
+  l.sensors.bus_voltage = 8.5f;  // a flat pack
+  int ticks = 0;
+  for (; ticks < 1000 && l.fw.enabled(); ++ticks) {
+    if (ticks % 100 == 0) l.send(Heartbeat{});
+    l.tick();
+  }
+  CHECK(ticks > 100 && ticks < 250);  // 0.1 s filter: 2.6 V above down to 0.5 V above
+  CHECK((l.fw.flags() & kFlagUndervoltage) != 0);
+  CHECK(l.any_log_contains("below the battery cutoff 90 dV"));
+  CHECK_EQ(l.last<PulseEventMsg>().reason, static_cast<uint8_t>(AbortReason::kUndervoltage));
+  const uint16_t s = l.exchange(Enable{});
+  CHECK_EQ(l.nack_of(s), static_cast<int>(ErrorCode::kBadValue));
+  CHECK(l.any_log_contains("ENABLE refused: bus"));
+  l.sensors.bus_voltage = 11.1f;  // charged
+  l.tick(300);
+  CHECK((l.fw.flags() & kFlagUndervoltage) == 0);
+  CHECK(l.acked(l.exchange(Enable{})));
+}
+
+TEST(a_current_reading_off_zero_with_the_motors_off_is_flagged_current_offset) {
+  FwLink l;
+  l.open_session();
+  l.sensors.current[1] = -0.3f;
+  l.tick(300);
+  CHECK((l.fw.flags() & kFlagCurrentOffset) != 0);
+  CHECK(l.acked(l.exchange(Enable{})));  // not a trip: the PD does not use the current
+  l.sensors.current[1] = 1.5f;  // the motor's own current while driven is not an offset
+  run_with_heartbeats(l, 300);
+  CHECK(l.fw.enabled());
+  CHECK((l.fw.flags() & kFlagCurrentOffset) != 0);  // the at-rest mean, kept while driven
+  l.exchange(Disable{});
+  l.sensors.current[1] = 0.01f;  // re-zeroed
+  l.tick(500);
+  CHECK((l.fw.flags() & kFlagCurrentOffset) == 0);
 }

@@ -36,6 +36,8 @@ def render(robot: Robot) -> str:
          'stall torque / stall current'),
         ('kSpecVoltage', _float(robot.spec_voltage), 'V', 'motor.spec_voltage'),
         ('kSupplyVoltage', _float(robot.supply_voltage), 'V', 'supply.voltage'),
+        ('kSupplyCutoffVoltage', _float(robot.supply_cutoff_voltage), 'V',
+         'supply.cutoff_voltage'),
         ('kKp', _float(robot.kp), 'N*m/rad', 'control.kp'),
         ('kKd', _float(robot.kd), 'N*m*s/rad', 'control.kd'),
         ('kJointLimit', _float(robot.joint_limit), 'rad', 'joint.limit'),

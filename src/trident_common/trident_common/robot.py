@@ -91,6 +91,7 @@ SCHEMA: dict[str, tuple[str, str, _Check | None]] = {
     'contact.slip_min_rise': ('m', _NUMBER, _non_negative),
     'supply.voltage': ('V', _NUMBER, _positive),
     'supply.low_voltage': ('V', _NUMBER, _positive),
+    'supply.cutoff_voltage': ('V', _NUMBER, _positive),
     'supply.full_voltage': ('V', _NUMBER, _positive),
     'encoder.counts_per_motor_rev': ('counts/rev', _NUMBER, _positive),
     'motor.installed': ('-', _TEXT, None),
@@ -189,6 +190,7 @@ class Robot:
     slip_min_rise: float  # [m] a flight rising less keeps the spines engaged (no slip)
     supply_voltage: float  # [V]
     supply_low_voltage: float  # [V] battery to be charged below this (at rest)
+    supply_cutoff_voltage: float  # [V] the firmware trips UNDERVOLTAGE below this
     supply_full_voltage: float  # [V] a fully charged battery (at rest)
     counts_per_motor_rev: float  # [counts/rev] encoder on the motor shaft
     motor: str  # installed preset name
@@ -427,6 +429,7 @@ def load_robot(overlays: Iterable[Overlay] = (), robot_file: Overlay | None = No
         slip_min_rise=values['contact.slip_min_rise'],
         supply_voltage=values['supply.voltage'],
         supply_low_voltage=values['supply.low_voltage'],
+        supply_cutoff_voltage=values['supply.cutoff_voltage'],
         supply_full_voltage=values['supply.full_voltage'],
         counts_per_motor_rev=values['encoder.counts_per_motor_rev'],
         motor=values['motor.installed'],

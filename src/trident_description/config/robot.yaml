@@ -56,6 +56,8 @@ supply:
     {value: 11.0, unit: V, source: 'paper: 11 V supply from a 3S LiPo'}
   low_voltage:              # 3.5 V per cell: charge the battery (the doctor fails below)
     {value: 10.5, unit: V, source: 'LiPo practice: 3.5 V per cell of a 3S pack at rest, charge'}
+  cutoff_voltage:           # 3.0 V per cell: the firmware trips UNDERVOLTAGE below it
+    {value: 9.0, unit: V, source: 'LiPo practice: 3.0 V per cell of a 3S pack, discharging further damages it'}
   full_voltage:             # 4.2 V per cell
     {value: 12.6, unit: V, source: 'LiPo practice: 4.2 V per cell of a 3S pack, fully charged'}
 

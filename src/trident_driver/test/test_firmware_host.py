@@ -203,7 +203,7 @@ def test_fw_host_handshakes_streams_1khz_telemetry_and_runs_a_pulse_with_the_pyt
     peer.send(Hello())
     assert peer.wait_for(lambda: peer.of(Version), 3.0), fw_host.output()
     version = peer.of(Version)[0]
-    assert version.protocol_version == 2
+    assert version.protocol_version == 3
     assert version.counts_per_rev == pytest.approx(909.72, abs=1e-3)
     assert version.joint_limit_hi == pytest.approx(math.pi / 2)
 

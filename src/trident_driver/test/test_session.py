@@ -51,7 +51,7 @@ def test_version_mismatch_names_both_versions_and_keeps_the_link_down():
     session.opened(0.0)
     session.receive(packet(Version(protocol_version=7), 0), 0.1)
     assert session.state is LinkState.MISMATCH
-    assert 'firmware speaks protocol version 7, this driver speaks 2' in session.error
+    assert 'firmware speaks protocol version 7, this driver speaks 3' in session.error
     assert sent(session.poll(1.0)[0]) == []  # no HELLO spam: retried after 5 s
     assert sent(session.poll(5.2)[0]) == [Hello()]
 

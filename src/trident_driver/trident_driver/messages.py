@@ -17,7 +17,7 @@ from trident_driver.framing import MAX_PAYLOAD, Packet, encode_frame
 _ROBOT = default_robot()
 DEFAULT_WATCHDOG_MS = round(_ROBOT.watchdog_timeout * 1e3)  # [ms], the robot file's
 
-PROTOCOL_VERSION = 2  # bump on any change of a layout or of a meaning in docs/protocol.md
+PROTOCOL_VERSION = 3  # bump on any change of a layout or of a meaning in docs/protocol.md
 MAX_KP, MAX_KD = 20.0, 2.0  # GAINS ranges the firmware accepts [N*m/rad], [N*m*s/rad]
 
 
@@ -62,6 +62,8 @@ class AbortReason(enum.IntEnum):
     HELLO = 4
     JOINT_LIMIT = 5  # protocol 2: a joint left its limit
     DRIVER_FAULT = 6  # protocol 2: a motor driver reported a fault
+    RUNAWAY = 7  # protocol 3: a joint ran away from its setpoint against the PD
+    UNDERVOLTAGE = 8  # protocol 3: the bus stayed below the battery's cutoff
 
 
 class ErrorCode(enum.IntEnum):
@@ -88,6 +90,9 @@ class StatusFlag(enum.IntFlag):
     OVERCURRENT = 1 << 5
     JOINT_LIMIT = 1 << 6
     LOW_VOLTAGE = 1 << 7
+    RUNAWAY = 1 << 8  # protocol 3: tripped since the last ENABLE
+    UNDERVOLTAGE = 1 << 9  # protocol 3: filtered bus below the cutoff
+    CURRENT_OFFSET = 1 << 10  # protocol 3: a current reads off zero with the motors off
 
 
 class LogLevel(enum.IntEnum):

@@ -40,6 +40,9 @@ _ABORT_TEXT = {
     AbortReason.HELLO: 'firmware session restarted',
     AbortReason.JOINT_LIMIT: 'a joint left its limit (firmware trip)',
     AbortReason.DRIVER_FAULT: 'motor driver fault (overcurrent or overtemperature)',
+    AbortReason.RUNAWAY: 'a joint ran away from its setpoint (firmware trip: encoder or motor '
+                         'wired the wrong way round)',
+    AbortReason.UNDERVOLTAGE: 'battery below its cutoff (firmware trip): charge it',
 }
 
 

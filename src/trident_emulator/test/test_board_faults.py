@@ -10,6 +10,7 @@ from trident_emulator.emulator import Faults
 
 from trident_driver.framing import Deframer
 from trident_driver.messages import (
+    AbortReason,
     Ack,
     Enable,
     ErrorCode,
@@ -17,6 +18,7 @@ from trident_driver.messages import (
     Log,
     LogLevel,
     Nack,
+    Phase,
     PulseCmd,
     PulseEvent,
     StatusFlag,
@@ -165,6 +167,39 @@ def test_a_reversed_motor_turns_its_joint_against_the_duty(host):
     assert frames[-1].count1 < 0 < max(f.duty1 for f in frames)  # joint 1: the wrong way
     assert frames[-1].count2 < 0  # joint 2 mirrored, its motor sound
     assert max(f.current1 for f in frames) > 0.0  # the sensor reads like the duty
+
+
+@pytest.mark.parametrize('fault', ['reverse-encoder 2', 'reverse-motor 1'])
+def test_a_reversed_joint_on_the_wall_trips_runaway_before_its_stop(host, fault):
+    """The firmware (protocol 3) stops a loop running the wrong way on the plant."""
+    host.control.apply(fault)
+    host.send(Enable())
+    host.run(0.05)
+    pid = 4
+    host.send(PulseCmd(pid, math.radians(30.0), 2.0, 2.0, 1.0))
+    got = host.run(0.5)
+    aborted = [m for m in got if isinstance(m, PulseEvent) and m.pulse_id == pid
+               and m.phase == Phase.ABORTED]
+    assert aborted and aborted[0].reason == AbortReason.RUNAWAY, host.errors()
+    j = int(fault[-1])
+    assert any(f'joint {j} ran away' in e for e in host.errors()), host.errors()
+    frames = [m for m in got if isinstance(m, Telemetry)]
+    peak = max(abs((f.count1, f.count2)[j - 1]) for f in frames) * host.board.core.rad_per_count
+    assert peak < math.radians(80.0)  # the links collide at 90 deg
+    assert host.last().flags & StatusFlag.RUNAWAY and not host.last().flags & StatusFlag.ENABLED
+
+
+def test_a_flat_battery_trips_undervoltage_and_refuses_enable(host):
+    host.send(Enable())
+    host.run(0.05)
+    host.control.apply('battery-voltage 8.5')
+    host.run(0.3)
+    t = host.last()
+    assert t.flags & StatusFlag.UNDERVOLTAGE and not t.flags & StatusFlag.ENABLED
+    assert any('below the battery cutoff 90 dV' in e for e in host.errors())
+    seq = host.send(Enable())
+    host.run(0.05)
+    assert isinstance(host.reply(seq), Nack)
 
 
 @pytest.mark.parametrize('line, error', [

@@ -43,6 +43,7 @@ Outputs Firmware::tick(uint32_t now_us, const Sensors &sensors) {
     tx_.push(&zero, 1);
   }
   sensors_ = sensors;
+  filter_sensors();
   float rate[2];
   for (int j = 0; j < 2; ++j) {
     gamma_[j] = static_cast<float>(sensors.count[j]) * kRadPerCount;
@@ -62,7 +63,7 @@ Outputs Firmware::tick(uint32_t now_us, const Sensors &sensors) {
     }
   }
 
-  const Trip trip = safety_.check(ms_, joint_outside(), sensors.driver_fault);
+  const Trip trip = safety_.check(ms_, hazards(rate));
   if (trip != Trip::kNone) {
     report_trip(trip);
   }
@@ -75,14 +76,16 @@ Outputs Firmware::tick(uint32_t now_us, const Sensors &sensors) {
   }
 
   if (safety_.enabled()) {
-    float tau[2];
-    pd_torque(cmd.gamma_c, cmd.omega_cmd, gamma_, rate, sensors.bus_voltage, ctrl_, motor_, tau);
+    pd_torque(cmd.gamma_c, cmd.omega_cmd, gamma_, rate, sensors.bus_voltage, ctrl_, motor_, tau_);
+    setpoint_[0] = cmd.gamma_c;
+    setpoint_[1] = -cmd.gamma_c;  // joint 2 mirrored, as pd_torque commands it
     for (int j = 0; j < 2; ++j) {
-      out_.duty[j] = torque_to_duty(tau[j], rate[j], sensors.bus_voltage, ctrl_, motor_);
+      out_.duty[j] = torque_to_duty(tau_[j], rate[j], sensors.bus_voltage, ctrl_, motor_);
     }
     out_.drive_enable = true;
   } else {
     out_ = Outputs{};
+    tau_[0] = tau_[1] = 0.0f;
   }
 
   // Warn once per brown-out while enabled; torque_to_duty already drives nothing.
@@ -221,7 +224,11 @@ void Firmware::handle_enable(const proto::Packet &p) {
   proto::Enable e;
   if (!parse(p, &e)) return nack(p, ErrorCode::kBadLength);
   if (!session_) return nack(p, ErrorCode::kNoHandshake);
-  const Trip refused = safety_.enable(ms_, joint_outside(), sensors_.driver_fault);
+  Hazards now;
+  now.joint_outside = joint_outside();
+  now.driver_fault = sensors_.driver_fault;
+  now.undervoltage = !(bus_filtered_ >= ctrl_.cutoff_voltage);
+  const Trip refused = safety_.enable(ms_, now);
   if (refused == Trip::kJointLimit) {
     const int j = worst_joint();
     char at[24];
@@ -239,6 +246,16 @@ void Firmware::handle_enable(const proto::Packet &p) {
         "overtemperature)");
     return;
   }
+  if (refused == Trip::kUndervoltage) {
+    nack(p, ErrorCode::kBadValue);
+    log(LogLevel::kError, "ENABLE refused: bus %ld dV (%ld dV filtered) is below the battery "
+        "cutoff %ld dV; charge the battery", std::lround(sensors_.bus_voltage * 10.0f),
+        static_cast<long>(std::floor(bus_filtered_ * 10.0f)),
+        std::lround(ctrl_.cutoff_voltage * 10.0f));
+    return;
+  }
+  runaway_[0].reset();
+  runaway_[1].reset();
   ack(p);
 }
 
@@ -312,6 +329,25 @@ void Firmware::report_trip(Trip trip) {
       log(LogLevel::kError, "motor driver fault (overcurrent or overtemperature): motors "
           "disabled");
       break;
+    case Trip::kRunaway: {
+      stop_pulse(AbortReason::kRunaway);
+      char err[24];
+      char speed[24];
+      format_deg(runaway_error_, err, sizeof err);
+      format_deg(runaway_rate_, speed, sizeof speed);
+      log(LogLevel::kError, "joint %d ran away: %s deg off its setpoint, moving away at %s "
+          "deg/s against the PD's torque (encoder or motor wired the wrong way round): motors "
+          "disabled", runaway_joint_ + 1, err, speed);
+      break;
+    }
+    case Trip::kUndervoltage:
+      stop_pulse(AbortReason::kUndervoltage);
+      // The filtered value rounded down: it is below the cutoff, and says so.
+      log(LogLevel::kError, "bus %ld dV (%ld dV filtered) below the battery cutoff %ld dV: "
+          "motors disabled; charge the battery", std::lround(sensors_.bus_voltage * 10.0f),
+          static_cast<long>(std::floor(bus_filtered_ * 10.0f)),
+          std::lround(ctrl_.cutoff_voltage * 10.0f));
+      break;
     case Trip::kNone:
       break;
   }
@@ -329,7 +365,51 @@ void Firmware::update_flags() {
     f |= proto::kFlagJointLimit;
   }
   if (!(sensors_.bus_voltage >= ctrl_.min_bus_voltage)) f |= proto::kFlagLowVoltage;
+  if (safety_.runaway_tripped()) f |= proto::kFlagRunaway;
+  if (!(bus_filtered_ >= ctrl_.cutoff_voltage)) f |= proto::kFlagUndervoltage;
+  if (std::fabs(rest_current_[0]) > ctrl_.current_offset_max ||
+      std::fabs(rest_current_[1]) > ctrl_.current_offset_max) {
+    f |= proto::kFlagCurrentOffset;
+  }
   flags_ = f;
+}
+
+void Firmware::filter_sensors() {
+  // The bus through a first-order low-pass (started at the first reading, not at 0 V).
+  const float v = sensors_.bus_voltage;
+  if (!(bus_filtered_ >= 0.0f)) {  // unset, or NaN from a bad reading
+    bus_filtered_ = v;
+  } else {
+    bus_filtered_ += (kControlDt / ctrl_.bus_filter_time) * (v - bus_filtered_);
+  }
+  // The current's mean while no current can flow: the drivers were asleep the last tick.
+  if (!out_.drive_enable) {
+    const float a = rest_current_set_ ? 1.0f / ctrl_.current_filter_ticks : 1.0f;
+    for (int j = 0; j < 2; ++j) rest_current_[j] += a * (sensors_.current[j] - rest_current_[j]);
+    rest_current_set_ = true;
+  }
+}
+
+Hazards Firmware::hazards(const float rate[2]) {
+  Hazards h;
+  h.joint_outside = joint_outside();
+  h.driver_fault = sensors_.driver_fault;
+  h.undervoltage = !(bus_filtered_ >= ctrl_.cutoff_voltage);  // NaN too
+  if (safety_.enabled()) {
+    for (int j = 0; j < 2; ++j) {
+      const float error = setpoint_[j] - gamma_[j];
+      if (runaway_[j].update(error, rate[j], tau_[j]) && !h.runaway) {
+        h.runaway = true;
+        runaway_joint_ = j;
+        runaway_error_ = error;
+        runaway_rate_ = rate[j];
+      }
+    }
+  } else {
+    runaway_[0].reset();
+    runaway_[1].reset();
+  }
+  return h;
 }
 
 bool Firmware::joint_outside() const {

@@ -12,6 +12,7 @@
 #include "protocol.h"
 #include "pulse.h"
 #include "ring.h"
+#include "runaway.h"
 #include "safety.h"
 
 #ifndef TRIDENT_FW_BUILD
@@ -78,6 +79,10 @@ class Firmware {
   void stop_pulse(proto::AbortReason reason);
   void report_trip(Trip trip);
   void update_flags();
+  // Step the bus filter and the at-rest current means with this tick's sensors.
+  void filter_sensors();
+  // What stops the motors now; `rate` [rad/s] of this tick. Also steps the runaway detectors.
+  Hazards hazards(const float rate[2]);
   bool joint_outside() const;
   // Which joint (0/1) is farthest out, and by how much it exceeds `limit`.
   int worst_joint() const;
@@ -97,6 +102,7 @@ class Firmware {
   Safety safety_{kDefaultWatchdogMs};
   PulseRunner pulse_;
   VelocityEstimator est_[2];
+  RunawayDetector runaway_[2];
 
   std::atomic<bool> port_opened_{false};
   uint16_t protocol_version_ = proto::kProtocolVersion;
@@ -113,6 +119,16 @@ class Firmware {
   uint32_t last_fw_heartbeat_ms_ = 0;
   uint16_t flags_ = 0;
   bool low_voltage_logged_ = false;
+  float bus_filtered_ = -1.0f;  // [V] low-pass bus (ControlParams::bus_filter_time); <0: unset
+  float rest_current_[2] = {0.0f, 0.0f};  // [A] mean current while the motors are off
+  bool rest_current_set_ = false;
+  // The PD's last command, for the runaway check of the next tick.
+  float setpoint_[2] = {0.0f, 0.0f};  // [rad]
+  float tau_[2] = {0.0f, 0.0f};  // [N*m]
+  // The runaway of the last trip: joint (0/1), error [rad] and rate [rad/s] when it tripped.
+  int runaway_joint_ = 0;
+  float runaway_error_ = 0.0f;
+  float runaway_rate_ = 0.0f;
 
   // Latest sample, for telemetry and checks.
   Sensors sensors_;

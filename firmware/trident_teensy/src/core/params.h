@@ -30,6 +30,17 @@ struct ControlParams {
   // where cutting the motors would also cut the PD's braking.
   float limit_margin = robot::kJointTripMargin;  // [rad]
   float min_bus_voltage = 6.0f;    // [V], below this nothing is driven (3S LiPo is 9.0-12.6 V)
+  // A bus that stays below the battery's cutoff (robot file supply.cutoff_voltage, 3.0 V per
+  // cell) trips UNDERVOLTAGE: a flat pack, which further discharge damages. The bus is
+  // low-pass filtered first, so a jump's sag (0.15 V at 3 A on the pack's 50 mOhm) does not
+  // trip a pack that is merely low.
+  float cutoff_voltage = robot::kSupplyCutoffVoltage;  // [V]
+  float bus_filter_time = 0.1f;    // [s], time constant of that filter
+  // With the motors off no current flows: a reading beyond this is a sensor offset (the
+  // ACS724's zero is ~10 mA; the sketch zeroes it at boot), flagged CURRENT_OFFSET. Not a
+  // trip: the PD does not use the current. The driver's and doctor's CURRENT_OFFSET use it.
+  float current_offset_max = 0.1f;  // [A]
+  float current_filter_ticks = 64.0f;  // the at-rest mean follows over ~64 ms
 };
 
 // Encoder: quadrature, all edges, on the motor shaft, times the gear ratio.

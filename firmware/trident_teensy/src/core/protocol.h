@@ -1,4 +1,4 @@
-// Trident serial protocol v2 (docs/protocol.md): packet framing, the
+// Trident serial protocol v3 (docs/protocol.md): packet framing, the
 // streaming deframer, and every message layout. The driver's protocol_vectors.txt is the judge.
 #pragma once
 
@@ -11,7 +11,7 @@
 namespace trident {
 namespace proto {
 
-constexpr uint16_t kProtocolVersion = 2;
+constexpr uint16_t kProtocolVersion = 3;
 constexpr size_t kHeaderSize = 3;  // msg_type u8 + seq u16
 constexpr size_t kCrcSize = 2;
 constexpr size_t kMaxPayload = 240;
@@ -46,6 +46,8 @@ enum class AbortReason : uint8_t {
   kHello = 4,
   kJointLimit = 5,   // protocol 2: a joint left its limit
   kDriverFault = 6,  // protocol 2: a motor driver reported a fault
+  kRunaway = 7,      // protocol 3: a joint ran away from its setpoint against the PD
+  kUndervoltage = 8, // protocol 3: the bus stayed below the battery's cutoff
 };
 
 enum class ErrorCode : uint8_t {
@@ -67,7 +69,10 @@ enum StatusFlag : uint16_t {
   kFlagHandshake = 1u << 4,   // session open
   kFlagOvercurrent = 1u << 5, // a motor driver reports a fault (overcurrent / thermal)
   kFlagJointLimit = 1u << 6,  // a |gamma| is beyond the joint limit now
-  kFlagLowVoltage = 1u << 7,
+  kFlagLowVoltage = 1u << 7,  // bus below min_bus_voltage now: nothing is driven
+  kFlagRunaway = 1u << 8,     // protocol 3: tripped since the last ENABLE
+  kFlagUndervoltage = 1u << 9,    // protocol 3: filtered bus below the cutoff now
+  kFlagCurrentOffset = 1u << 10,  // protocol 3: a current reads off zero with the motors off
 };
 
 enum class LogLevel : uint8_t { kDebug = 0, kInfo = 1, kWarn = 2, kError = 3 };

@@ -14,6 +14,7 @@ constexpr float kStallCurrent = 1.6f;  // [A] motor.presets.75:1.stall_current
 constexpr float kTorqueConstant = 0.079375f;  // [N*m/A] stall torque / stall current
 constexpr float kSpecVoltage = 6.0f;  // [V] motor.spec_voltage
 constexpr float kSupplyVoltage = 11.0f;  // [V] supply.voltage
+constexpr float kSupplyCutoffVoltage = 9.0f;  // [V] supply.cutoff_voltage
 constexpr float kKp = 1.0f;  // [N*m/rad] control.kp
 constexpr float kKd = 0.1f;  // [N*m*s/rad] control.kd
 constexpr float kJointLimit = 1.57079633f;  // [rad] joint.limit

@@ -2,15 +2,19 @@
 
 namespace trident {
 
-Trip Safety::enable(uint32_t now_ms, bool joint_outside, bool driver_fault) {
-  if (joint_outside) {
+Trip Safety::enable(uint32_t now_ms, const Hazards &h) {
+  if (h.joint_outside) {
     return Trip::kJointLimit;
   }
-  if (driver_fault) {
+  if (h.driver_fault) {
     return Trip::kDriverFault;
+  }
+  if (h.undervoltage) {
+    return Trip::kUndervoltage;
   }
   estop_ = false;
   watchdog_tripped_ = false;
+  runaway_tripped_ = false;
   enabled_ = true;
   last_feed_ms_ = now_ms;
   return Trip::kNone;
@@ -21,7 +25,7 @@ void Safety::estop() {
   estop_ = true;
 }
 
-Trip Safety::check(uint32_t now_ms, bool joint_outside, bool driver_fault) {
+Trip Safety::check(uint32_t now_ms, const Hazards &h) {
   if (!enabled_) {
     return Trip::kNone;
   }
@@ -30,10 +34,15 @@ Trip Safety::check(uint32_t now_ms, bool joint_outside, bool driver_fault) {
   if (now_ms - last_feed_ms_ > watchdog_ms_) {
     trip = Trip::kWatchdog;
     watchdog_tripped_ = true;
-  } else if (joint_outside) {
+  } else if (h.joint_outside) {
     trip = Trip::kJointLimit;
-  } else if (driver_fault) {
+  } else if (h.driver_fault) {
     trip = Trip::kDriverFault;
+  } else if (h.runaway) {
+    trip = Trip::kRunaway;
+    runaway_tripped_ = true;
+  } else if (h.undervoltage) {
+    trip = Trip::kUndervoltage;
   }
   if (trip != Trip::kNone) {
     enabled_ = false;
