@@ -3,6 +3,7 @@
 driver_node:
   ros__parameters:
     port: /dev/trident                 # path or glob (first sorted match); udev/49-trident.rules
+    min_firmware_build: 0              # oldest acceptable build (YYYYMMDD): older is FIRMWARE_OLD; 0 = any
     baudrate: 115200                   # ignored by USB CDC; used by UART/BLE bridges
     telemetry_rate: 200.0              # [Hz], 1..1000, one JointState per TELEMETRY frame
     link_timeout: 0.5                  # [s] without a valid frame -> link lost

@@ -89,3 +89,31 @@ def test_an_acknowledged_enable_clears_the_trip_and_the_drive_verdict():
     assert {'DRIVE_REVERSED', 'DRIVER_FAULT'} <= m.faults(0.0).keys()
     m.enabled()
     assert m.faults(0.0) == {}
+
+
+def test_protocol_3_trips_and_the_current_offset_flag_are_named_with_what_to_do():
+    runaway = SESSION | int(StatusFlag.RUNAWAY)
+    under = SESSION | int(StatusFlag.UNDERVOLTAGE)
+    assert trip_cause(runaway | int(StatusFlag.JOINT_LIMIT)) == 'RUNAWAY'  # a runaway's flag
+    assert trip_cause(under) == 'UNDERVOLTAGE'
+    assert trip_cause(under | int(StatusFlag.OVERCURRENT)) == 'DRIVER_FAULT'
+    m = HealthMonitor(CPR, 10.5)
+    feed(m, 10, flags=runaway | int(StatusFlag.UNDERVOLTAGE) | int(StatusFlag.CURRENT_OFFSET))
+    faults = m.faults(0.0)
+    assert 'encoder or a motor wired the wrong way round' in faults['RUNAWAY']
+    assert 'charge the battery' in faults['UNDERVOLTAGE']
+    assert faults['CURRENT_OFFSET'].startswith('firmware flag CURRENT_OFFSET: ')
+    m.tripped('RUNAWAY')
+    feed(m, 200, current=(0.0, -0.4))  # flags clear; the driver's own reading still names it
+    faults = m.faults(0.0)
+    assert 'last trip' in faults['RUNAWAY']
+    assert faults['CURRENT_OFFSET'].startswith('joint 2 reads -0.')
+
+
+def test_a_firmware_build_older_than_min_firmware_build_is_named_firmware_old():
+    m = HealthMonitor(CPR, 10.5, min_build=20261213)
+    m.reset(CPR, 20250101)
+    assert 'firmware build 20250101 is older than 20261213' in m.faults(0.0)['FIRMWARE_OLD']
+    m.reset(CPR, 20261213)
+    assert 'FIRMWARE_OLD' not in m.faults(0.0)
+    assert 'FIRMWARE_OLD' not in HealthMonitor(CPR, 10.5).faults(0.0)  # 0: any build

@@ -228,3 +228,12 @@ def test_reads_are_read_interval_apart_and_every_frame_arrives_in_order(tmp_path
     finally:
         transport.stop()
         pty.close()
+
+
+def test_a_missing_robot_port_is_explained_with_the_udev_rule():
+    from trident_driver.transport import absent_hint
+
+    text = absent_hint('/dev/trident', 'serial port /dev/trident does not exist')
+    assert text.startswith('serial port /dev/trident does not exist: is the Teensy plugged in')
+    assert 'src/trident_driver/udev/49-trident.rules' in text and 'port:=/dev/ttyACM0' in text
+    assert absent_hint('/dev/trident', 'permission denied') == 'permission denied'

@@ -324,6 +324,7 @@ class Doctor:
     _rest: tuple[float, float] = (0.0, 0.0)  # [A] current offsets at rest
     _baseline: tuple[int, int, int, int] = (0, 0, 0, 0)  # link counters at the handshake
     _encoder_sign: list[int] = field(default_factory=lambda: [1, 1])
+    _runaway_joint: int = 0  # the joint the firmware's RUNAWAY trip named (0: none)
 
     def add(self, result: CheckResult) -> CheckResult:
         """Record ``result`` and echo its line."""
@@ -465,10 +466,16 @@ class Doctor:
         bus = statistics.median(t.bus_voltage for t in frames)
         low, full = robot.supply_low_voltage, robot.supply_full_voltage
         expected = f'{low:.1f}..{full:.1f} V'
+        cutoff = robot.supply_cutoff_voltage
         if bus < 6.0 or any(t.flags & StatusFlag.LOW_VOLTAGE for t in frames):
             self.add(CheckResult('bus voltage', FAIL, f'{bus:.2f} V', expected, 'LOW_VOLTAGE',
                                  'the motors are not driven below 6 V: charge the battery, '
                                  'check the battery connector and fuse'))
+        elif bus < cutoff or any(t.flags & StatusFlag.UNDERVOLTAGE for t in frames):
+            self.add(CheckResult('bus voltage', FAIL, f'{bus:.2f} V', expected, 'UNDERVOLTAGE',
+                                 f'below the battery cutoff {cutoff:.1f} V: the firmware keeps '
+                                 'the motors off; charge the battery now (further discharge '
+                                 'damages it)'))
         elif bus < low:
             self.add(CheckResult('bus voltage', FAIL, f'{bus:.2f} V', expected, 'BATTERY_LOW',
                                  'charge the battery'))
@@ -494,15 +501,23 @@ class Doctor:
             else:
                 self.add(CheckResult(name, PASS, _deg(gamma), expected))
         rest = []
+        flagged = any(t.flags & StatusFlag.CURRENT_OFFSET for t in frames)  # either sensor
         for j in range(2):
             offset = statistics.mean((t.current1, t.current2)[j] for t in frames)
             rest.append(offset)
+            # The firmware's flag says one sensor is off; the readings say which.
             ok = abs(offset) <= CURRENT_OFFSET_MAX
             self.add(CheckResult(
                 f'current {j + 1} at rest', PASS if ok else FAIL, f'{offset:+.3f} A',
                 f'|i| <= {CURRENT_OFFSET_MAX} A', '' if ok else 'CURRENT_OFFSET',
                 '' if ok else 'the sensor is not zeroed: power-cycle the board with the motors '
                 'at rest (it zeroes at boot); check the sensor 5 V supply and divider'))
+        if flagged and all(abs(i) <= CURRENT_OFFSET_MAX for i in rest):
+            self.add(CheckResult(
+                'current flag', FAIL, 'firmware flag CURRENT_OFFSET',
+                'flag clear', 'CURRENT_OFFSET',
+                'the firmware measured an offset that these samples do not show: power-cycle '
+                'the board with the motors at rest and run again'))
         self._rest = (rest[0], rest[1])
         fault = any(t.flags & StatusFlag.OVERCURRENT for t in frames)
         self.add(CheckResult('driver fault line', FAIL if fault else PASS,
@@ -532,6 +547,8 @@ class Doctor:
 
     @staticmethod
     def _trip_name(log: str) -> str:
+        if 'cutoff' in log:
+            return 'UNDERVOLTAGE'
         if 'driver' in log:
             return 'DRIVER_FAULT'
         if 'joint' in log:
@@ -675,19 +692,41 @@ class Doctor:
         link = self.link
         link.command(Gains(self.robot.kp, self.robot.kd))  # the gains the robot runs with
         try:
+            # Judged from the ENABLE on: a reversed joint a little off 0 runs away (and the
+            # firmware trips RUNAWAY) as soon as the PD holds it, before the nudge starts.
+            n = len(link.telemetry)
             if not self._enable('motor nudge'):
                 return
             link.pump(0.05)
-            n = len(link.telemetry)
             link.command(PulseCmd(2, **NUDGE))
             link.pump(NUDGE_TIME)
             frames = [t for _, t in link.telemetry[n:]]
+            self._judge_runaway(frames)
             if len(frames) >= 10 and self._judge_nudge(frames):  # sound: back to straight
                 link.wait(lambda: link.latest().phase == Phase.DONE, 2.0)
                 link.pump(0.3)
         finally:
             link.command(Disable())
             link.command(Gains(0.0, 0.0))
+
+    def _judge_runaway(self, frames: list[Telemetry]) -> None:
+        """Name the firmware's RUNAWAY trip of the nudge (protocol 3), with its LOG.
+
+        A reversed encoder or motor turns the PD's feedback positive: the firmware stops the
+        motors within tens of ms, before the joint reaches its stop. The per-motor verdicts
+        below still tell an encoder from a motor (with the hand step's encoder sign).
+        """
+        if not any(t.flags & StatusFlag.RUNAWAY for t in frames):
+            self.add(CheckResult('runaway trip', PASS, 'none', 'no RUNAWAY trip'))
+            return
+        log = next((m.text.decode(errors='replace') for m in reversed(self.link.logs)
+                    if b'ran away' in m.text), 'RUNAWAY flag set')
+        if log.startswith('joint ') and log[6:7] in ('1', '2'):
+            self._runaway_joint = int(log[6])
+        self.add(CheckResult('runaway trip', FAIL, log.split(':')[0], 'no RUNAWAY trip',
+                             'RUNAWAY', f'firmware says "{log}": the PD pushed the joint away '
+                             'from its setpoint; see the encoder and motor lines for which to '
+                             'fix (swap the encoder A/B wires or the motor leads)'))
 
     def _judge_nudge(self, frames: list[Telemetry]) -> bool:
         """Add the verdicts of both motors; return True if both passed.
@@ -719,6 +758,14 @@ class Doctor:
                 self.add(CheckResult(name, FAIL, measured, expected, 'MOTOR_SILENT',
                                      'the joint did not move: check the motor leads, the '
                                      'driver and its VIN'))
+            elif agree <= -NUDGE_AGREE and self._runaway_joint not in (0, j + 1):
+                # Braking against the other joint's runaway looks like turning against its
+                # duty; that joint's verdict tells, this one cannot.
+                self.add(CheckResult(name, WARN, measured, expected, 'MOTOR_UNCLEAR',
+                                     f'joint {j + 1} was pushed about by joint '
+                                     f'{self._runaway_joint} running away: fix that one and '
+                                     'run again'))
+                continue
             elif agree <= -NUDGE_AGREE:
                 self.add(CheckResult(name, FAIL, measured, expected, 'MOTOR_REVERSED',
                                      f'joint {j + 1} turns against its duty: swap the motor '

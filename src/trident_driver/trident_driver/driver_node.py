@@ -68,10 +68,16 @@ from trident_driver.messages import (
 from trident_driver.pulses import PulseQueue, to_command
 from trident_driver.session import HostSession, LinkState
 from trident_driver.telemetry import to_sample
-from trident_driver.transport import PortEvent, PortEventKind, SerialTransport, TransportError
+from trident_driver.transport import (
+    PortEvent,
+    PortEventKind,
+    SerialTransport,
+    TransportError,
+    absent_hint,
+)
 from trident_msgs.msg import BackendState, GaitPulse, MotorState, PulseStatus, TelemetryBatch
 
-DEFAULT_PORT = '/dev/serial/by-id/*Teensy*'
+DEFAULT_PORT = names.ROBOT_PORT  # /dev/trident, the udev rule's symlink (udev/49-trident.rules)
 # [s] housekeeping: heartbeats, timeouts, pulse dispatch. Each executor wake rebuilds rclpy's
 # wait set in Python (~1 ms here with the node's services and event handlers): at 50 Hz that
 # was about 8 % of a core. The heartbeat period bounds it from above (the tick sends them when
@@ -129,9 +135,10 @@ class DriverNode(LifecycleNode):
         super().__init__('driver_node', **kwargs)
         self._declare_parameters()
         p = self.get_parameters(['port', 'baudrate', 'link_timeout', 'heartbeat_period',
-                                 'torque_constant', 'reader_priority', 'read_interval'])
+                                 'torque_constant', 'reader_priority', 'read_interval',
+                                 'min_firmware_build'])
         (self._port, baudrate, link_timeout, heartbeat, self._k_t, priority,
-         self._read_interval) = (x.value for x in p)
+         self._read_interval, min_build) = (x.value for x in p)
         self._session = HostSession(link_timeout=link_timeout, heartbeat_period=heartbeat)
         self._lock = threading.Lock()
         # reader thread -> executor
@@ -141,7 +148,8 @@ class DriverNode(LifecycleNode):
         self._joint_cdr = cdr.JointStateEncoder(names.JOINT_NAMES)
         self._motor_cdr = cdr.MotorStateEncoder()
         self._pulses = PulseQueue()
-        self._health = HealthMonitor(low_voltage=default_robot().supply_low_voltage)
+        self._health = HealthMonitor(low_voltage=default_robot().supply_low_voltage,
+                                     min_build=min_build)
         self._fw_enabled = False
         self._estop = False  # latched on the host too, so it is reported while the link is down
         self._pending: dict[tuple[int, int], tuple[Future, float]] = {}
@@ -246,7 +254,12 @@ class DriverNode(LifecycleNode):
         watchdog_ms = round(robot.watchdog_timeout * 1e3)
         declare_parameters(self, [
             ('port', DEFAULT_PORT, _descriptor(
-                'serial device path or glob (first sorted match), e.g. /dev/ttyACM0',
+                'serial device path or glob (first sorted match); /dev/trident is the udev '
+                "rule's symlink (udev/49-trident.rules), else e.g. /dev/ttyACM0",
+                read_only=True)),
+            ('min_firmware_build', 0, _descriptor(
+                'oldest acceptable firmware build (YYYYMMDD); an older one is named '
+                'FIRMWARE_OLD in the diagnostics; 0 = any', 0, 99_999_999, integer=True,
                 read_only=True)),
             ('baudrate', 115200, _descriptor(
                 'UART baud rate (USB CDC ignores it)', 1200, 4_000_000, integer=True,
@@ -474,7 +487,8 @@ class DriverNode(LifecycleNode):
         elif event.kind is PortEventKind.ABSENT:
             with self._lock:
                 self._session.closed(event.reason)
-            log.warning(f'{event.reason}; retrying', throttle_duration_sec=5.0)
+            # Once per distinct reason (the transport's): an error that says what to check.
+            log.error(f'{absent_hint(self._port, event.reason)}; retrying')
 
     def _on_handler_failure(self, text: str) -> None:
         self._handler_errors += 1
@@ -493,7 +507,7 @@ class DriverNode(LifecycleNode):
             self._fw_enabled = False
             with self._lock:
                 self._clock_fit.reset()  # maybe another board, surely another boot
-                self._health.reset(fw.counts_per_rev)
+                self._health.reset(fw.counts_per_rev, fw.firmware_build)
             log.info(f'link up: firmware build {fw.firmware_build}, protocol '
                      f'{fw.protocol_version}, {fw.counts_per_rev:.2f} counts/rev')
             self._send(self._gains())

@@ -4,11 +4,18 @@ The driver's ``/diagnostics`` and the ``doctor`` report the same names (the pack
 "Faults by name"):
 
 - from the firmware's flags: ``JOINT_LIMIT``, ``DRIVER_FAULT`` (flag OVERCURRENT, a driver's
-  nFAULT), ``LOW_VOLTAGE`` (below the firmware's 6 V), ``WATCHDOG``, ``ESTOP``;
+  nFAULT), ``LOW_VOLTAGE`` (below the firmware's 6 V), ``WATCHDOG``, ``ESTOP``, and since
+  protocol 3 ``RUNAWAY`` (the firmware tripped a joint running away from its setpoint: an
+  encoder or a motor wired the wrong way round), ``UNDERVOLTAGE`` (the bus below the battery's
+  cutoff, ``supply.cutoff_voltage``: a trip) and ``CURRENT_OFFSET`` (a current off zero with
+  the motors off);
 - from the samples: ``BATTERY_LOW`` (bus at rest below the robot file's ``supply.low_voltage``),
-  ``CURRENT_OFFSET`` (a current reading with the motors off), ``DRIVE_REVERSED`` (held at 0, a
-  joint stays far out while its motor pushes it back: an encoder or a motor wired the wrong way
-  round, which only the doctor's hand test tells apart);
+  ``CURRENT_OFFSET`` (a current reading with the motors off: which sensor, by how much),
+  ``DRIVE_REVERSED`` (held at 0, a joint stays far out while its motor pushes it back: an
+  encoder or a motor wired the wrong way round, which only the doctor's hand test tells apart;
+  a protocol 3 firmware trips RUNAWAY long before);
+- from the handshake: ``FIRMWARE_OLD`` (a firmware build older than the driver's
+  ``min_firmware_build``);
 - from the link: ``VERSION_MISMATCH``, ``FRAME_ERRORS`` (rejected frames or sequence gaps),
   ``LINK_LOST`` (the port vanished or went silent: a USB unplug), each held for
   :data:`EVENT_HOLD` after it happened.
@@ -33,10 +40,25 @@ EVENT_HOLD = 5.0  # [s] a link event stays listed this long
 _ENABLED, _ACTIVE = int(StatusFlag.ENABLED), int(StatusFlag.PULSE_ACTIVE)
 FLAG_FAULTS = (  # StatusFlag bit -> fault name, in report order
     (StatusFlag.JOINT_LIMIT, 'JOINT_LIMIT'), (StatusFlag.OVERCURRENT, 'DRIVER_FAULT'),
-    (StatusFlag.LOW_VOLTAGE, 'LOW_VOLTAGE'), (StatusFlag.WATCHDOG, 'WATCHDOG'),
-    (StatusFlag.ESTOP, 'ESTOP'))
+    (StatusFlag.RUNAWAY, 'RUNAWAY'), (StatusFlag.UNDERVOLTAGE, 'UNDERVOLTAGE'),
+    (StatusFlag.LOW_VOLTAGE, 'LOW_VOLTAGE'), (StatusFlag.CURRENT_OFFSET, 'CURRENT_OFFSET'),
+    (StatusFlag.WATCHDOG, 'WATCHDOG'), (StatusFlag.ESTOP, 'ESTOP'))
+FLAG_ADVICE = {  # what to do, after "firmware flag NAME"
+    'JOINT_LIMIT': 'a joint is beyond its limit; move it back by hand',
+    'DRIVER_FAULT': 'a motor driver reports overcurrent or overtemperature; check the motor '
+                    'wiring, let it cool',
+    'RUNAWAY': 'the firmware tripped a joint running away from its setpoint against its '
+               'torque: an encoder or a motor wired the wrong way round (the driver log names '
+               'the joint); run doctor, then swap the encoder A/B or the motor leads',
+    'UNDERVOLTAGE': 'the bus is below the battery cutoff: the motors stay off; charge the '
+                    'battery',
+    'CURRENT_OFFSET': 'a current sensor reads off zero with the motors off; re-zero it '
+                      '(power-cycle at rest)',
+}
+TRIPS = ('JOINT_LIMIT', 'DRIVER_FAULT', 'RUNAWAY', 'UNDERVOLTAGE')  # kept as last_trip
 ERRORS = frozenset({'JOINT_LIMIT', 'DRIVER_FAULT', 'LOW_VOLTAGE', 'VERSION_MISMATCH',
-                    'DRIVE_REVERSED'})  # diagnostics level ERROR; the others WARN
+                    'DRIVE_REVERSED', 'RUNAWAY', 'UNDERVOLTAGE', 'FIRMWARE_OLD'})
+# diagnostics level ERROR; the others WARN
 
 
 def flag_names(flags: int) -> list[str]:
@@ -54,10 +76,14 @@ def trip_cause(flags: int) -> str:
         return AbortReason.WATCHDOG.name
     if flags & StatusFlag.ESTOP:
         return AbortReason.ESTOP.name
+    if flags & StatusFlag.RUNAWAY:  # latched by the trip, as WATCHDOG is
+        return AbortReason.RUNAWAY.name
     if flags & StatusFlag.OVERCURRENT:
         return AbortReason.DRIVER_FAULT.name
     if flags & StatusFlag.JOINT_LIMIT:
         return AbortReason.JOINT_LIMIT.name
+    if flags & StatusFlag.UNDERVOLTAGE:
+        return AbortReason.UNDERVOLTAGE.name
     if not flags & StatusFlag.HANDSHAKE:
         return 'SESSION_CLOSED'
     return AbortReason.DISABLED.name
@@ -69,6 +95,8 @@ class HealthMonitor:
 
     counts_per_rev: float = 909.72
     low_voltage: float = 10.5  # [V] robot file supply.low_voltage
+    min_build: int = 0  # oldest acceptable firmware build, 0 = any
+    firmware_build: int = 0  # of the board in session
     flags: int = 0
     bus_voltage: float = math.nan  # [V] last sample
     rest_current: list[float] = field(default_factory=lambda: [0.0, 0.0])  # [A] motors off
@@ -79,9 +107,9 @@ class HealthMonitor:
     _rest_samples: int = 0
     _events: dict[str, tuple[int, float]] = field(default_factory=dict)  # count, when [s]
 
-    def reset(self, counts_per_rev: float) -> None:
+    def reset(self, counts_per_rev: float, firmware_build: int = 0) -> None:
         """Forget the last board's state (a new VERSION)."""
-        self.counts_per_rev = counts_per_rev
+        self.counts_per_rev, self.firmware_build = counts_per_rev, firmware_build
         self.flags, self.bus_voltage, self.rest_bus = 0, math.nan, math.nan
         self.rest_current = [0.0, 0.0]
         self.reversed = [False, False]
@@ -141,18 +169,21 @@ class HealthMonitor:
         for bit, name in FLAG_FAULTS:
             if self.flags & bit:
                 out[name] = f'firmware flag {bit.name}'
-        if 'JOINT_LIMIT' in out:
-            out['JOINT_LIMIT'] += ': a joint is beyond its limit; move it back by hand'
-        if 'DRIVER_FAULT' in out:
-            out['DRIVER_FAULT'] += (': a motor driver reports overcurrent or overtemperature; '
-                                    'check the motor wiring, let it cool')
-        if self.last_trip in ('JOINT_LIMIT', 'DRIVER_FAULT') and self.last_trip not in out:
+                if name in FLAG_ADVICE:
+                    out[name] += f': {FLAG_ADVICE[name]}'
+        if self.last_trip in TRIPS and self.last_trip not in out:
             out[self.last_trip] = 'the last trip of the motors (cleared now)'
+        if self.firmware_build < self.min_build:
+            out['FIRMWARE_OLD'] = (f'firmware build {self.firmware_build} is older than '
+                                   f'{self.min_build} (min_firmware_build): flash the current '
+                                   'firmware (firmware/trident_teensy/README.md)')
         if self.rest_bus < self.low_voltage:
             out['BATTERY_LOW'] = (f'bus {self.rest_bus:.2f} V at rest, below '
                                   f'{self.low_voltage:.2f} V: charge the battery')
         for j in range(2):
             if abs(self.rest_current[j]) > CURRENT_OFFSET_MAX:
+                if out.get('CURRENT_OFFSET', '').startswith('firmware flag'):
+                    out['CURRENT_OFFSET'] = ''  # the readings below say the same, per joint
                 out.setdefault('CURRENT_OFFSET', '')
                 out['CURRENT_OFFSET'] += (
                     f'joint {j + 1} reads {self.rest_current[j]:+.3f} A with the motors off '

@@ -64,6 +64,23 @@ def resolve_port(spec: str) -> str:
     return spec
 
 
+UDEV_RULE = 'src/trident_driver/udev/49-trident.rules'  # the package README, "Serial ports"
+
+
+def absent_hint(spec: str, reason: str) -> str:
+    """Return ``reason`` (the port cannot be opened) with what to check for the robot's port.
+
+    ``/dev/trident`` (and any /dev/serial/by-id glob) exists only with the Teensy plugged in and
+    the udev rule installed; the text names the port and the rule, so a first run on a laptop
+    without the rule says what to do instead of retrying in silence.
+    """
+    if 'does not exist' not in reason and 'no serial port matches' not in reason:
+        return reason
+    return (f'{reason}: is the Teensy plugged in (USB Type: Serial)? {spec} needs the udev rule '
+            f'{UDEV_RULE} (sudo install -m 644 {UDEV_RULE} /etc/udev/rules.d/, then udevadm '
+            'trigger), or give the port by hand: port:=/dev/ttyACM0')
+
+
 class SerialTransport:
     """Own one serial port: open, read, deframe, reopen with exponential backoff."""
 

@@ -20,12 +20,13 @@ pytestmark = pytest.mark.slow
 ROOT = pathlib.Path(__file__).resolve().parents[3]
 DOCTOR = ROOT / 'install' / 'trident_driver' / 'lib' / 'trident_driver' / 'doctor'
 
-# fault -> (emulator flags, doctor flags, the fault name the doctor must report)
+# fault -> (emulator flags, doctor flags, the fault names the doctor must report)
 FAULTS = {
-    'reversed encoder 1': (['--reverse-encoder', '1'], [], 'ENCODER_REVERSED'),
-    'reversed motor 2': (['--reverse-motor', '2'], [], 'MOTOR_REVERSED'),
+    'reversed encoder 1': (['--reverse-encoder', '1'], [], 'ENCODER_REVERSED RUNAWAY'),
+    'reversed motor 2': (['--reverse-motor', '2'], [], 'MOTOR_REVERSED RUNAWAY'),
     'current offset 1': (['--current-offset', '1=0.3'], [], 'CURRENT_OFFSET'),
     'battery at 10.0 V': (['--battery-voltage', '10.0'], [], 'BATTERY_LOW'),
+    'battery at 8.5 V': (['--battery-voltage', '8.5'], [], 'UNDERVOLTAGE'),
     'battery at 5.5 V': (['--battery-voltage', '5.5'], [], 'LOW_VOLTAGE'),
     'driver nFAULT': (['--driver-fault'], [], 'DRIVER_FAULT'),
     'joint 2 held at 100 deg': (['--hold-joint', '2=100'], [], 'JOINT_LIMIT'),
@@ -67,20 +68,23 @@ def test_a_clean_emulator_passes_every_check(processes, tmp_path):
     assert {'handshake', 'protocol version', 'firmware build', 'telemetry rate',
             'firmware clock', 'bus voltage', 'joint 1 at start', 'joint 2 at start',
             'current 1 at rest', 'current 2 at rest', 'driver fault line', 'watchdog',
-            'estop latch', 'link', 'encoder 1', 'encoder 2', 'motor 1', 'motor 2'} <= names
+            'estop latch', 'link', 'encoder 1', 'encoder 2', 'runaway trip', 'motor 1',
+            'motor 2'} <= names
     assert 'all checks passed' in report.read_text()
     assert 'PASS watchdog' in report.read_text()
 
 
 @pytest.mark.parametrize('fault', list(FAULTS))
 def test_each_injected_fault_is_caught_by_name(processes, tmp_path, fault):
-    emulator_flags, doctor_flags, name = FAULTS[fault]
+    emulator_flags, doctor_flags, wanted = FAULTS[fault]
     result, report = run_doctor(processes, tmp_path, emulator_flags, doctor_flags)
     assert result.returncode == 1, result.stdout + result.stderr
     failed = [line for line in result.stdout.splitlines() if line.startswith('FAIL')]
-    assert any(f'[{name}]' in line for line in failed), result.stdout
+    for name in wanted.split():
+        assert any(f'[{name}]' in line for line in failed), (name, result.stdout)
+        assert name in report.read_text()
     assert all(': ' in line.split(']', 1)[-1] for line in failed), failed  # each says what to do
-    assert 'FAILED: ' in report.read_text() and name in report.read_text()
+    assert 'FAILED: ' in report.read_text()
     named = sorted({line.split('[')[1].split(']')[0] for line in failed if '[' in line})
     print(f'| {fault} | {", ".join(named)} |')  # the README's table: pytest -s shows it
 

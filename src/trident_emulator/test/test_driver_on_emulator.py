@@ -165,7 +165,7 @@ def test_enabled_driver_runs_pulses_and_joint_states_follow_the_command(rig):
     assert max(abs(e) for _, m in rig.joints[start:] for e in m.effort) > 0.01
     assert rig.motor[-1].enabled and 10.0 < rig.motor[-1].bus_voltage <= 11.0
     values = rig.wait_diag(lambda v: v['motors_enabled'] == 'True')
-    assert values['link_state'] == 'up' and values['firmware_version'] == 'protocol 2 build 1'
+    assert values['link_state'] == 'up' and values['firmware_version'] == 'protocol 3 build 1'
     assert 100.0 < float(values['telemetry_rate']) < 220.0  # 200 Hz set; the shared CI box lags
     assert values['crc_errors'] == '0' and values['sequence_gaps'] == '0'
     assert values['firmware_rx_errors'] == '0'  # every host frame reached the firmware intact
@@ -326,7 +326,7 @@ def test_version_mismatch_is_refused_with_a_clear_message(rig):
     values = rig.wait_diag(lambda v: v['link_state'] == 'version mismatch', 20.0)
     status = rig.diag[-1]
     assert status.level == DiagnosticStatus.ERROR
-    assert 'firmware speaks protocol version 1, this driver speaks 2' in status.message
+    assert 'firmware speaks protocol version 1, this driver speaks 3' in status.message
     assert values['firmware_version'] == 'unknown'
     assert 'VERSION_MISMATCH' in rig.faults()
     assert 'protocol version 1' in values['fault.VERSION_MISMATCH']
@@ -567,6 +567,7 @@ def test_battery_current_offset_and_low_voltage_are_named_in_the_diagnostics(rig
     values = rig.wait_diag(lambda v: {'BATTERY_LOW', 'CURRENT_OFFSET'} <= rig.faults())
     assert 'charge the battery' in values['fault.BATTERY_LOW']
     assert 'joint 1 reads +0.300 A' in values['fault.CURRENT_OFFSET']
+    assert 'CURRENT_OFFSET' in values['firmware_flags']  # the firmware's own flag, protocol 3
     assert rig.diag[-1].level == DiagnosticStatus.WARN
     assert 'faults: ' in rig.diag[-1].message
     rig.inject('battery-voltage 5.5')  # below what the firmware drives
@@ -577,23 +578,77 @@ def test_battery_current_offset_and_low_voltage_are_named_in_the_diagnostics(rig
     rig.wait_diag(lambda v: v['faults'] == 'none')
 
 
-def test_a_reversed_encoder_or_motor_is_named_drive_reversed_per_joint(rig):
-    """Held at 0, the PD of a reversed joint pushes it out to its stop: named, with the joint."""
+def test_a_reversed_encoder_or_motor_trips_runaway_end_to_end_and_is_named(rig):
+    """Held at 0, the PD of a reversed joint pushes it out: the firmware trips RUNAWAY."""
     rig.start_emulator('--reverse-encoder', '1', '--hold-joint', '1=10', '--hold-joint', '2=-10')
-    rig.start_driver()
+    driver = rig.start_driver()
     rig.wait_joints()
     rig.inject('release 1')  # off 0 a little, as a real joint always is: the loop runs away
     rig.inject('release 2')
     assert rig.enable().success
-    values = rig.wait_diag(lambda v: 'DRIVE_REVERSED' in v['faults'])
-    assert 'joint 1 stays out' in values['fault.DRIVE_REVERSED']
-    assert 'joint 2' not in values['fault.DRIVE_REVERSED']
-    assert rig.enable(False).success
+    assert rig.wait(lambda: 'firmware: joint 1 ran away' in rig.processes.output(driver),
+                    5.0), rig.logs()
+    assert rig.wait(lambda: 'motors disabled by the firmware (RUNAWAY)' in
+                    rig.processes.output(driver), 5.0), rig.logs()
+    values = rig.wait_diag(lambda v: 'RUNAWAY' in v['faults'])
+    assert 'encoder or a motor wired the wrong way round' in values['fault.RUNAWAY']
+    assert values['last_trip'] == 'RUNAWAY' and 'RUNAWAY' in values['firmware_flags']
+    assert rig.diag[-1].level == DiagnosticStatus.ERROR
     rig.inject('clear')
     rig.inject('reverse-motor 2')
-    assert rig.enable().success  # an ENABLE judges the drive afresh; joint 2 sits at -10 deg
-    values = rig.wait_diag(lambda v: 'joint 2 stays out' in v.get('fault.DRIVE_REVERSED', ''))
-    assert 'joint 1' not in values['fault.DRIVE_REVERSED']  # joint 1 came back to 0
+    rig.inject('hold-joint 2 -10')
+    rig.idle(0.3)
+    rig.inject('release 2')
+    assert rig.enable().success  # an ENABLE clears the flag and judges the drive afresh
+    assert rig.wait(lambda: 'firmware: joint 2 ran away' in rig.processes.output(driver),
+                    5.0), rig.logs()
+    rig.wait_diag(lambda v: 'RUNAWAY' in v['faults'])
+
+
+def test_a_flat_battery_trips_undervoltage_end_to_end_and_enable_is_refused(rig):
+    rig.start_emulator()
+    driver = rig.start_driver()
+    rig.wait_joints()
+    assert rig.enable().success
+    assert rig.wait(lambda: rig.motor and rig.motor[-1].enabled, 5.0)
+    rig.inject('battery-voltage 8.5')
+    assert rig.wait(lambda: 'motors disabled by the firmware (UNDERVOLTAGE)' in
+                    rig.processes.output(driver), 5.0), rig.logs()
+    assert rig.wait(lambda: 'firmware: bus 85 dV (89 dV filtered) below the battery cutoff '
+                    '90 dV' in rig.processes.output(driver), 5.0), rig.logs()
+    values = rig.wait_diag(lambda v: 'UNDERVOLTAGE' in v['faults'])
+    assert 'charge the battery' in values['fault.UNDERVOLTAGE']
+    assert values['last_trip'] == 'UNDERVOLTAGE' and rig.diag[-1].level == DiagnosticStatus.ERROR
+    refused = rig.enable()
+    assert not refused.success and 'BAD_VALUE' in refused.message
+    assert rig.wait(lambda: 'ENABLE refused: bus 85 dV (' in
+                    rig.processes.output(driver), 5.0)
+    rig.inject('battery-voltage off')
+    rig.wait_diag(lambda v: 'UNDERVOLTAGE' not in v['firmware_flags'])
+    assert rig.enable().success
+    rig.wait_diag(lambda v: v['faults'] == 'none')
+
+
+def test_an_old_firmware_build_is_named_firmware_old(rig):
+    rig.start_emulator('--firmware-build', '20250101')
+    rig.start_driver('min_firmware_build:=20261213')
+    rig.wait_joints()
+    values = rig.wait_diag(lambda v: 'FIRMWARE_OLD' in v['faults'])
+    assert 'firmware build 20250101 is older than 20261213' in values['fault.FIRMWARE_OLD']
+    assert rig.diag[-1].level == DiagnosticStatus.ERROR
+
+
+def test_the_default_port_is_the_udev_rules_and_its_absence_is_explained(rig):
+    if os.path.exists(names.ROBOT_PORT):
+        pytest.skip(f'{names.ROBOT_PORT} exists here (a Teensy is plugged in)')
+    driver = rig.processes.start('trident_driver', 'driver_node')
+    text = (f'serial port {names.ROBOT_PORT} does not exist: is the Teensy plugged in (USB '
+            f'Type: Serial)? {names.ROBOT_PORT} needs the udev rule '
+            'src/trident_driver/udev/49-trident.rules')
+    assert rig.wait(lambda: text in rig.processes.output(driver), 20.0), \
+        rig.processes.output(driver)
+    assert '[ERROR]' in next(line for line in rig.processes.output(driver).splitlines()
+                             if text in line)
 
 
 def test_corrupted_bytes_and_an_unplug_are_named_and_the_link_recovers(rig):
