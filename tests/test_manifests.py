@@ -1,10 +1,12 @@
-"""Every package.xml declares what its code and tests import, so rosdep installs enough.
+"""Every package.xml declares what its code and tests import (rosdep installs enough), no more.
 
 Each ament_python package's Python files are parsed (ast, nothing is imported): what the package
 itself and its launch files import must be a run dependency (``depend`` / ``exec_depend``), what
 its tests import a run or test dependency. Import names map to rosdep keys through the small table
 below; ROS packages map to themselves. The keys not in rosdep's own lists are defined in the
-repository's ``rosdep.yaml``, which is checked too.
+repository's ``rosdep.yaml``, which is checked too. The other way round, a declared dependency
+that nothing uses fails (a run dependency only the tests use must be a test dependency); the few
+used without an import are listed with their reasons.
 """
 from __future__ import annotations
 
@@ -126,6 +128,54 @@ def test_package_xml_declares_what_the_code_imports(pkg):
         f'{k} (imported by {", ".join(sorted(v))})' for k, v in sorted(missing.items()))
 
 
+# Run dependencies used without an import of them, with the reason (anything else declared must
+# be imported, or be a ROS package the code names as a string: a launched executable's package,
+# a share directory looked up).
+USED_WITHOUT_IMPORT = {
+    ('trident_common_ros', 'rcl'): 'gil_free.py calls rcl_publish_serialized_message via ctypes',
+    ('trident_common_ros', 'rcutils'): "gil_free.py reads rcutils' error state via ctypes",
+    ('trident_sim', 'python3-bokeh-pip'): "the Dask dashboard (found with importlib's find_spec)",
+    ('trident_sim', 'python3-pandas'): 'study results are read as data frames (the README)',
+}
+# trident_common.robot reads trident_description's robot file; declaring it there would be a
+# cycle, so every package that imports trident_common declares trident_description instead
+ROBOT_FILE = ('trident_common', 'trident_description')
+
+
+def strings(pkg: pathlib.Path, test: bool) -> set[str]:
+    """Return the string constants in the package's code (or its tests)."""
+    files = list((pkg / 'test').rglob('*.py')) if test else [
+        p for p in pkg.rglob('*.py') if 'test' not in p.relative_to(pkg).parts]
+    return {n.value for path in files for n in ast.walk(ast.parse(path.read_text()))
+            if isinstance(n, ast.Constant) and isinstance(n.value, str)}
+
+
+def unused(pkg: pathlib.Path) -> list[str]:
+    """Return the declared dependencies nothing uses, each with what to do about it."""
+    code, tests = set(needed(pkg, test=False)), set(needed(pkg, test=True))
+    named, test_named = strings(pkg, False), strings(pkg, True)
+    if ROBOT_FILE[0] in code:
+        code.add(ROBOT_FILE[1])
+    if ROBOT_FILE[0] in tests:
+        tests.add(ROBOT_FILE[1])
+    out = []
+    for dep in sorted(declared(pkg, RUN_TAGS)):
+        if dep in code or dep in named or (pkg.name, dep) in USED_WITHOUT_IMPORT:
+            continue
+        out.append(f'{dep}: only the tests use it, make it a test_depend' if dep in tests else
+                   f'{dep}: nothing imports it, remove it')
+    for dep in sorted(declared(pkg, ('test_depend',)) - declared(pkg, RUN_TAGS)):
+        if dep not in tests and dep not in test_named and dep not in PYTEST_PLUGINS:
+            out.append(f'{dep} (test_depend): no test imports it, remove it')
+    return out
+
+
+@pytest.mark.parametrize('pkg', PYTHON_PACKAGES, ids=lambda p: p.name)
+def test_package_xml_declares_nothing_unused(pkg):
+    found = unused(pkg)
+    assert not found, f'{pkg.name}/package.xml: ' + '; '.join(found)
+
+
 @pytest.mark.parametrize('pkg', PYTHON_PACKAGES, ids=lambda p: p.name)
 def test_package_xml_declares_what_the_tests_import(pkg):
     have = declared(pkg, TEST_TAGS)
@@ -186,6 +236,26 @@ def test_the_checker_catches_an_undeclared_import(tmp_path, monkeypatch):
     got = needed(pkg, test=False)
     assert set(got) == {'python3-numpy', 'python3-scipy'}
     assert set(got) - declared(pkg, RUN_TAGS) == {'python3-scipy'}
+
+
+def test_the_checker_catches_an_unused_dependency(tmp_path, monkeypatch):
+    # the driver's manifest declared trident_sim, imported nowhere: this is that case
+    pkg = tmp_path / 'trident_probe'
+    (pkg / 'trident_probe').mkdir(parents=True)
+    (pkg / 'test').mkdir()
+    (pkg / 'package.xml').write_text(
+        '<package format="3"><name>trident_probe</name><depend>trident_sim</depend>'
+        '<exec_depend>python3-numpy</exec_depend><exec_depend>python3-yaml</exec_depend>'
+        '<exec_depend>trident_description</exec_depend><test_depend>python3-scipy</test_depend>'
+        '<export><build_type>ament_python</build_type></export></package>')
+    (pkg / 'trident_probe' / 'core.py').write_text(
+        'import numpy\nLAUNCHED = "trident_description"\n')
+    (pkg / 'test' / 'test_core.py').write_text('import yaml\n')
+    monkeypatch.setattr(sys.modules[__name__], 'ROOT', tmp_path)
+    assert unused(pkg) == [
+        'python3-yaml: only the tests use it, make it a test_depend',
+        'trident_sim: nothing imports it, remove it',
+        'python3-scipy (test_depend): no test imports it, remove it']
 
 
 def test_trident_msgs_declares_every_interface_package_its_fields_use():

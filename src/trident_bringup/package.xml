@@ -9,7 +9,6 @@
 
   <depend>rclpy</depend>
   <depend>lifecycle_msgs</depend>
-  <depend>trident_msgs</depend>
   <depend>trident_common</depend>
   <depend>trident_description</depend>
   <depend>trident_sim</depend>
@@ -18,8 +17,6 @@
   <depend>trident_gait</depend>
   <depend>trident_mocap</depend>
   <depend>std_msgs</depend>
-  <depend>sensor_msgs</depend>
-  <depend>diagnostic_msgs</depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
@@ -34,6 +31,9 @@
   <exec_depend>python3-mcap-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>trident_msgs</test_depend>
+  <test_depend>sensor_msgs</test_depend>
+  <test_depend>diagnostic_msgs</test_depend>
   <test_depend>python3-psutil</test_depend>
   <test_depend>geometry_msgs</test_depend>
   <test_depend>tf2_msgs</test_depend>

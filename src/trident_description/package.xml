@@ -20,7 +20,6 @@
   <depend>trident_msgs</depend>
   <depend>trident_common</depend>
   <depend>trident_common_ros</depend>
-  <exec_depend>python3-yaml</exec_depend>
   <!-- view.launch.py: the stock tools where installed (apt), this package's own otherwise -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
@@ -28,13 +27,13 @@
   <exec_depend>rviz2</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-yaml</test_depend>
   <test_depend>python3-numpy</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-pytest-rerunfailures</test_depend>
   <test_depend>python3-pytest-xdist</test_depend>
   <!-- an independent URDF parser and kinematics for the tests (pip: pytransform3d) -->
   <test_depend>python3-pytransform3d-pip</test_depend>
-  <test_depend>python3-lxml</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -11,16 +11,12 @@
   <depend>trident_msgs</depend>
   <depend>trident_common</depend>
   <depend>trident_description</depend>
-  <depend>trident_sim</depend>
-  <depend>std_msgs</depend>
   <depend>sensor_msgs</depend>
   <depend>diagnostic_msgs</depend>
   <depend>std_srvs</depend>
   <depend>rcl_interfaces</depend>
-  <depend>lifecycle_msgs</depend>
   <exec_depend>python3-serial</exec_depend>
   <exec_depend>python3-cobs</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
   <test_depend>python3-hypothesis</test_depend>
   <depend>trident_common_ros</depend>
   <exec_depend>launch</exec_depend>

@@ -17,7 +17,6 @@
   <depend>trident_driver</depend>
   <depend>trident_sim</depend>
   <exec_depend>ament_index_python</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
   <test_depend>diagnostic_msgs</test_depend>
   <test_depend>geometry_msgs</test_depend>
   <test_depend>lifecycle_msgs</test_depend>
@@ -25,6 +24,7 @@
   <test_depend>sensor_msgs</test_depend>
   <test_depend>std_srvs</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-numpy</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-pytest-rerunfailures</test_depend>
   <test_depend>python3-pytest-xdist</test_depend>

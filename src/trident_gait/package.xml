@@ -11,7 +11,6 @@
   <depend>trident_msgs</depend>
   <depend>trident_common</depend>
   <depend>trident_description</depend>
-  <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>nav_msgs</depend>
   <depend>std_srvs</depend>

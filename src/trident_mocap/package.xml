@@ -11,10 +11,8 @@
   <depend>trident_msgs</depend>
   <depend>trident_common</depend>
   <depend>trident_description</depend>
-  <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>nav_msgs</depend>
-  <depend>sensor_msgs</depend>
   <depend>diagnostic_msgs</depend>
   <depend>tf2_msgs</depend>
   <exec_depend>python3-numpy</exec_depend>
@@ -26,6 +24,7 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>sensor_msgs</test_depend>
   <test_depend>python3-scipy</test_depend>
   <test_depend>std_srvs</test_depend>
   <test_depend>trident_sim</test_depend>

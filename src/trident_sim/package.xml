@@ -11,7 +11,6 @@
   <depend>trident_msgs</depend>
   <depend>trident_common</depend>
   <depend>trident_description</depend>
-  <depend>std_msgs</depend>
   <depend>sensor_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>diagnostic_msgs</depend>
@@ -31,7 +30,6 @@
   <!-- Study results as Parquet (Ubuntu 24.04 has no python3-pyarrow: rosdep's pip key) -->
   <exec_depend>python3-pyarrow-pip</exec_depend>
   <!-- Optional: studies on a Dask cluster (the cluster option of sweep, optimize, uncertainty) -->
-  <exec_depend>python3-dask</exec_depend>
   <exec_depend>python3-distributed</exec_depend>
   <!-- the Dask dashboard (without it the studies say the dashboard is off) -->
   <exec_depend>python3-bokeh-pip</exec_depend>
@@ -41,6 +39,7 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>std_msgs</test_depend>
   <test_depend>python3-psutil</test_depend>
   <!-- the URDF read by an independent parser (pip: pytransform3d) -->
   <test_depend>python3-pytransform3d-pip</test_depend>
