@@ -10,7 +10,9 @@ C_y x1.5, slip 7 mm and stall torque x0.85, plus encoder and marker noise) is ru
   (30 jumps), as before the per-point parameters (trident_sim.point_params);
 * solve_ivp per jump: the same calibrate with its simulation swapped for a loop over the
   jumps, each a plain scipy ``solve_ivp`` (RK45, same rtol/atol, same right-hand side of one
-  point) with terminal events for lift-off and apex, the plastic landing and slip between runs.
+  point) with terminal events for lift-off and apex, the plastic landing and slip between runs,
+  to the end of the rest as the batched run. (The batched run steps the rest with its
+  Rosenbrock pair, ``stiff_rest``; RK45 through the stiff rest is most of this way's cost.)
 
 Each is repeated (``--repeats``, interleaved: the machine is shared); medians and their ratios
 are printed, with the estimates of each (they must agree within their intervals).
@@ -72,7 +74,7 @@ def solve_ivp_jump(integ: BatchIntegrator, jump: MeasuredJump, rtol: float, atol
         y0[5:7] = 0.0
         return rhs(tt, y0, seg, True)[0][6] > 0.0
 
-    t_max = cmd.duration + 0.25
+    t_max = cmd.duration  # the recording ends with the rest (identify.simulate_variants)
     while True:
         while seg < 3 and bps[seg] <= t:
             seg += 1
@@ -178,9 +180,9 @@ def main() -> None:
         coverage_study(args.coverage, 5)
         return
     if args.quick:
-        # a simulated rest is most of a jump's cost (calibrate integrates through it): short
-        # rests and 200 Hz channels keep the three fits within bench-check's time
-        # (solve_ivp per jump, 4x slower, runs in the full mode only)
+        # the simulated rest sets the steps (calibrate integrates through it): short rests
+        # and 200 Hz channels keep the quick mode near half a minute (solve_ivp per jump,
+        # RK45 through the stiff rests and several times slower, runs in the full mode only)
         args.jumps, args.repeats, args.rest, args.joint_rate = 4, 1, 0.1, 200.0
         args.ways = 'batched,one batch per point'
     oracle = Oracle('bench_calibrate')

@@ -14,6 +14,7 @@ from trident_sim.integrator import BatchIntegrator, PulseArrays, rest_state
 from trident_sim.model import simulate_climb, simulate_jump
 from trident_sim.params import ParamError, RobotParams
 from trident_sim.plant import HybridPlant
+from trident_sim.studies.identify import joint_angles_at
 
 P = RobotParams()
 VERTICAL = Pulse(math.radians(90), math.radians(1000), math.radians(900), 0.1)
@@ -187,3 +188,31 @@ def test_jump_cut_off_in_flight_reports_lift_off_without_apex_figures():
     assert r.lifted_off and r.liftoff_time == pytest.approx(0.09)
     assert math.isnan(r.apex_time) and math.isnan(r.apex_dy)
     assert r.flight[-1] and r.t[-1] == pytest.approx(0.12)
+
+
+def test_stiff_rest_follows_a_head_floating_through_the_rest_in_fewer_steps():
+    # c_y x1.5 >= m*g': after the command the head lifts off again and floats through the rest
+    # (docs/calibration.md#the-fit), held by the stiff drag; the Rosenbrock rest must follow
+    # it as RK45 does (against a tight RK45 reference), in a fraction of the steps.
+    robot = replace(P, c_y=1.5 * P.c_y, slip=0.007)
+    deg = math.pi / 180
+    pulses = [Pulse(50 * deg, s * 2000 * deg, 900 * deg, 0.3) for s in (1, -1)]
+    arrays = PulseArrays(*(np.array([getattr(p, f) for p in pulses], float)
+                           for f in ('gamma_max', 'omega_c', 'omega_e', 'rest_time')))
+    end = arrays.breakpoints[:, 2]
+
+    def run(stiff: bool, rtol: float) -> object:
+        return BatchIntegrator(robot, rtol=rtol, atol=rtol * 1e-3, stiff_rest=stiff).run(
+            arrays, rest_state(2), mode='climb', t_max=end, record=True)
+    ref, rk, ros = run(False, 1e-9), run(False, 1e-6), run(True, 1e-6)
+    t = np.linspace(0.0, end.min(), 400)
+    for k in range(2):
+        assert [e for _, e in ros.events[k]] == [e for _, e in ref.events[k]]
+        assert 'liftoff' in [e for te, e in ros.events[k] if te > arrays.breakpoints[k, 1]]
+        # joint angles as calibrate samples them (Hermite between the steps): RK45 at this
+        # tolerance is off by up to 4e-5 rad, the encoder's noise is 1e-3
+        g_ref, g_ros = (joint_angles_at(t, np.array(o.traces[k].t), np.array(o.traces[k].y))
+                        for o in (ref, ros))
+        assert np.max(np.abs(g_ros - g_ref)) < 1e-4  # [rad]
+        assert ros.y[k, 0:2] == pytest.approx(ref.y[k, 0:2], abs=2e-5)  # [m] the float's drift
+    assert ros.n_steps.max() < 0.5 * rk.n_steps.max()

@@ -24,6 +24,13 @@ Events and the choices the paper leaves open (docs/model.md#transitions):
   step controller shortens the steps where the stop's damping switches in. The deepest
   penetration and the contact time are taken from the accepted steps' end points (trapezoid
   on the in-contact indicator), also with ``joint_stop: none``, where nothing pushes back.
+* The rest (``stiff_rest=True``; calibrate's choice): from the end of the extension the command
+  is constant, and what is left is stiff: a link held by the wall's regularised Coulomb drag
+  (slope C/v_eps, thousands of N*s/m) limits an explicit step to about 0.1 ms however smooth
+  the motion, and a head that floats through a 0.3 s rest costs thousands of steps. There the
+  points are stepped by Shampine's linearly implicit Rosenbrock pair (MATLAB's ``ode23s``:
+  order 2, an order-3 error estimate, L-stable) with a finite-difference Jacobian, whose steps
+  follow the tolerance instead; events are located on its continuous extension.
 * State layout (declared once, :data:`IDX`): head x, y; theta 1..3; head vx, vy;
   theta_dot 1..3; signed and positive motor work. The work integrals are part of the error
   norm, as they are for the ``solve_ivp`` baseline.
@@ -53,6 +60,13 @@ SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0  # scipy RK45 step controller
 ROOT_ITER = 60  # Illinois iterations; converges to |dt| < 1e-12 s in far fewer
 SEG_DONE = 3
 SMALL_BATCH = 16  # up to this many points the pure-float RHS beats numpy call overhead
+# ode23s (Shampine & Reichelt 1997): W = I - h*D*J; its error estimate is of order 3
+ROS_D = 1.0 / (2.0 + math.sqrt(2.0))
+ROS_E32 = 6.0 + math.sqrt(2.0)
+# Columns of the Jacobian: theta and the velocities; the head position (translation) and the
+# work integrals do not enter the right-hand side.
+JAC_COLS = np.arange(2, 10)
+JAC_STEP = 1e-8  # relative finite-difference step; 1e-4 of v_eps for the rates
 
 
 @dataclass
@@ -134,9 +148,15 @@ class BatchIntegrator:
     """Integrate batches of pulses through stance, lift-off, flight and apex."""
 
     def __init__(self, params: RobotParams, *, drag: bool = True, rtol: float = 1e-6,
-                 atol: float = 1e-9) -> None:
+                 atol: float = 1e-9, stiff_rest: bool = False) -> None:
+        """Make an integrator for ``params``.
+
+        :param stiff_rest: step the rest (command segments after the extension) with the
+            linearly implicit Rosenbrock pair instead of RK45 (module docstring).
+        """
         self.params = params
         self.drag = drag
+        self.stiff_rest = stiff_rest
         self.chain = ReducedChain(params, drag)
         self.float_chain = FloatChain(params, drag)
         self.rtol, self.atol = rtol, atol
@@ -442,11 +462,16 @@ class _Run:
 
     def iterate(self, act: np.ndarray) -> None:
         """Attempt one step for every point in ``act`` and process what it reaches."""
+        if self.integ.stiff_rest:
+            rest = self.seg[act] >= 2
+            if np.any(rest):
+                self.iterate_stiff(act[rest])
+                act = act[~rest]
+                if act.size == 0:
+                    return
         integ = self.integ
         t0, y0, f0 = self.t[act], self.y[act], self.f[act]
-        seg = self.seg[act]
-        t_bp = np.where(seg < SEG_DONE, self.bp[act, np.minimum(seg, 2)], np.inf)
-        t_next = np.minimum(t_bp, self.t_max[act])
+        t_next, t_bp = self.step_bounds(act)
         h = np.minimum(self.h[act], t_next - t0)
         hit = h >= t_next - t0
         ctx = self.context(act)
@@ -463,25 +488,100 @@ class _Run:
         K[6], fy1, tau1 = integ.rhs(t1, y1, ctx)
         scale = integ.atol + np.maximum(np.abs(y0), np.abs(y1)) * integ.rtol
         err = _rms(hc * (_E @ flat).reshape(n, NY) / scale)
+        ok = self.control(act, h, err, y1, 0.2)
+        if not np.any(ok):
+            return
+        K, y0, h = K[:, ok], y0[ok], h[ok]
+
+        def dense(m: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+            Qm = integ.dense_coefficients(K[:, m])
+            return lambda c: integ.dense(y0[m], h[m], Qm, c)
+        self.accept(act[ok], t0[ok], y0, t1[ok], y1[ok], dense, K[6], fy1[ok],
+                    hit[ok] & (t1[ok] == t_bp[ok]))
+
+    def step_bounds(self, act: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return where the steps of ``act`` must end at the latest, and their breakpoints."""
+        seg = self.seg[act]
+        t_bp = np.where(seg < SEG_DONE, self.bp[act, np.minimum(seg, 2)], np.inf)
+        return np.minimum(t_bp, self.t_max[act]), t_bp
+
+    def control(self, act: np.ndarray, h: np.ndarray, err: np.ndarray, y1: np.ndarray,
+                exponent: float) -> np.ndarray:
+        """Set the next step sizes of ``act`` (scipy's controller); return the accepted mask.
+
+        :raises FloatingPointError: on an accepted non-finite state.
+        """
         ok = err < 1.0
-        grow = np.minimum(MAX_FACTOR, SAFETY * np.maximum(err, 1e-300) ** -0.2)  # err 0: max
+        grow = np.minimum(MAX_FACTOR, SAFETY * np.maximum(err, 1e-300) ** -exponent)
         grow = np.where(self.rejected[act], np.minimum(1.0, grow), grow)
-        shrink = np.maximum(MIN_FACTOR, SAFETY * np.where(err > 0, err, 1.0) ** -0.2)
+        shrink = np.maximum(MIN_FACTOR, SAFETY * np.where(err > 0, err, 1.0) ** -exponent)
         self.h[act] = h * np.where(ok, grow, shrink)
         self.rejected[act] = ~ok
         bad = ok & ~np.all(np.isfinite(y1), axis=1)
         if np.any(bad):
             k = act[bad][0]
             raise FloatingPointError(f'non-finite state after t = {self.t[k]:.6f} s')
+        self.n_steps[act[ok]] += 1
+        return ok
+
+    def jacobian(self, act: np.ndarray, t: np.ndarray, y: np.ndarray,
+                 f: np.ndarray) -> np.ndarray:
+        """Return d(y_dot)/dy (n, NY, NY) at (t, y) by forward differences, in one RHS call."""
+        n, c = act.size, JAC_COLS.size
+        eps = JAC_STEP * np.maximum(1.0, np.abs(y[:, JAC_COLS]))  # (n, c)
+        ys = np.repeat(y[None], c, axis=0)  # (c, n, NY)
+        ys[np.arange(c), :, JAC_COLS] += eps.T
+        fs = self.rhs_at(np.tile(act, c), np.tile(t, c), ys.reshape(c * n, NY))[0]
+        jac = np.zeros((n, NY, NY))
+        jac[:, :, JAC_COLS] = ((fs.reshape(c, n, NY) - f[None]) / eps.T[:, :, None]
+                               ).transpose(1, 2, 0)
+        return jac
+
+    def iterate_stiff(self, act: np.ndarray) -> None:
+        """One Rosenbrock (ode23s) step of the points ``act`` in the rest, then as :meth:`iterate`.
+
+        The command is constant there, so the right-hand side does not depend on t (no
+        df/dt term). W = I - h*D*J is inverted once per step and serves the three stages.
+        """
+        integ = self.integ
+        t0, y0, f0 = self.t[act], self.y[act], self.f[act]
+        t_next, t_bp = self.step_bounds(act)
+        h = np.minimum(self.h[act], t_next - t0)
+        hit = h >= t_next - t0
+        ctx = self.context(act)
+        hc = h[:, None]
+        w = np.eye(NY) - (ROS_D * h)[:, None, None] * self.jacobian(act, t0, y0, f0)
+        w_inv = np.linalg.inv(w)
+
+        def solve(b: np.ndarray) -> np.ndarray:
+            return np.einsum('nij,nj->ni', w_inv, b)
+        k1 = solve(f0)
+        f1 = integ.rhs(t0 + 0.5 * h, y0 + 0.5 * hc * k1, ctx)[0]
+        k2 = solve(f1 - k1) + k1
+        y1 = y0 + hc * k2
+        t1 = np.where(hit, t_next, t0 + h)
+        f2, fy1, _ = integ.rhs(t1, y1, ctx)
+        k3 = solve(f2 - ROS_E32 * (k2 - f1) - 2.0 * (k1 - f0))
+        scale = integ.atol + np.maximum(np.abs(y0), np.abs(y1)) * integ.rtol
+        err = _rms(hc / 6.0 * (k1 - 2.0 * k2 + k3) / scale)
+        ok = self.control(act, h, err, y1, 1.0 / 3.0)
         if not np.any(ok):
             return
-        acc = act[ok]
-        self.n_steps[acc] += 1
-        self.accept(acc, t0[ok], y0[ok], t1[ok], y1[ok], K[:, ok], fy1[ok],
+        y0, h, k1, k2 = y0[ok], h[ok], k1[ok], k2[ok]
+
+        def dense(m: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+            # ode23s' continuous extension (Shampine & Reichelt 1997)
+            def at(c: np.ndarray) -> np.ndarray:
+                a = (c * (1.0 - c) / (1.0 - 2.0 * ROS_D))[:, None]
+                b = (c * (c - 2.0 * ROS_D) / (1.0 - 2.0 * ROS_D))[:, None]
+                return y0[m] + h[m, None] * (a * k1[m] + b * k2[m])
+            return at
+        self.accept(act[ok], t0[ok], y0, t1[ok], y1[ok], dense, f2[ok], fy1[ok],
                     hit[ok] & (t1[ok] == t_bp[ok]))
 
     def accept(self, acc: np.ndarray, t0: np.ndarray, y0: np.ndarray, t1: np.ndarray,
-               y1: np.ndarray, K: np.ndarray, fy1: np.ndarray, at_bp: np.ndarray) -> None:
+               y1: np.ndarray, dense: Callable[[np.ndarray], Callable[[np.ndarray], np.ndarray]],
+               f1: np.ndarray, fy1: np.ndarray, at_bp: np.ndarray) -> None:
         """Commit accepted steps, cutting them at a located apex or lift-off."""
         integ = self.integ
         h = t1 - t0
@@ -492,32 +592,30 @@ class _Run:
         apex = fl & (y1[:, 6] <= 0.0)
         if np.any(apex):
             m = np.flatnonzero(apex)
-            Qm = integ.dense_coefficients(K[:, m])
-            th = integ.root(lambda c: integ.dense(y0[m], h[m], Qm, c)[:, 6],
-                            y0[m, 6], y1[m, 6])
+            at = dense(m)
+            th = integ.root(lambda c: at(c)[:, 6], y0[m, 6], y1[m, 6])
             t_end[m] = t0[m] + th * h[m]
-            y_end[m] = integ.dense(y0[m], h[m], Qm, th)
+            y_end[m] = at(th)
             cut[m] = True
         fresh = ~fl & (fy1 <= 0.0) & (self.fy[acc] > 0.0)
         if np.any(fresh):
             m = np.flatnonzero(fresh)
             idx = acc[m]
-            Qm = integ.dense_coefficients(K[:, m])
+            at = dense(m)
 
             def fy_at(c: np.ndarray) -> np.ndarray:
-                ys = integ.dense(y0[m], h[m], Qm, c)
-                return self.rhs_at(idx, t0[m] + c * h[m], ys)[1]
+                return self.rhs_at(idx, t0[m] + c * h[m], at(c))[1]
 
             th = integ.root(fy_at, self.fy[idx], fy1[m])
             tc = t0[m] + th * h[m]
-            yc = integ.dense(y0[m], h[m], Qm, th)
+            yc = at(th)
             up = self.rises(idx, tc, yc)
             t_end[m[up]], y_end[m[up]] = tc[up], yc[up]
             cut[m[up]] = True
             lift[m[up]] = True
         self.track_stops(acc, t_end - t0, y0, y_end)
         self.t[acc], self.y[acc] = t_end, y_end
-        self.f[acc], self.fy[acc] = K[6], fy1
+        self.f[acc], self.fy[acc] = f1, fy1
         if np.any(cut):
             self.refresh(acc[cut])
         if self.traces is not None:

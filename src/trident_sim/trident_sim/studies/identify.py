@@ -145,8 +145,12 @@ def simulate_variants(variants: Sequence[RobotParams], jumps: Sequence[MeasuredJ
                            for f in ('gamma_max', 'omega_c', 'omega_e', 'rest_time')))
     y0 = rest_state(v * n, np.tile(np.array([j.theta0 for j in jumps]), (v, 1)))
     points = None if v == 1 else PointParams.of([p for p in variants for _ in jumps])
-    out = BatchIntegrator(variants[0], rtol=rtol, atol=atol).run(
-        pulses, y0, mode='climb', record=True, points=points)
+    # The recording ends with the rest (recordings.jump_from_samples), so does the simulation:
+    # a head still floating then is not followed to its landing. The rest is stepped by the
+    # Rosenbrock pair (stiff_rest): the drag holds it stiff, and RK45 would take ~0.1 ms steps
+    # through it (docs/calibration.md#speed).
+    out = BatchIntegrator(variants[0], rtol=rtol, atol=atol, stiff_rest=True).run(
+        pulses, y0, mode='climb', t_max=pulses.breakpoints[:, 2], record=True, points=points)
     sims = []
     for i, params in enumerate(variants):
         gammas, currents, weights = [], [], []
