@@ -17,8 +17,9 @@ C_y x1.5, slip 7 mm and stall torque x0.85, plus encoder and marker noise) is ru
 Each is repeated (``--repeats``, interleaved: the machine is shared); medians and their ratios
 are printed, with the estimates of each (they must agree within their intervals).
 
-Oracle (benchcheck.py): the estimates of the per-point batches and of solve_ivp lie within the
-batched fit's 95% intervals of its estimates; the ratio solve_ivp / batched fails only below 1x.
+Oracle (benchcheck.py): the batched fit's 95% intervals cover the truth the recording was
+made with; the estimates of the per-point batches and of solve_ivp lie within the batched
+fit's 95% intervals of its estimates; the ratio solve_ivp / batched fails only below 1x.
 
 Run: ``python bench/bench_calibrate.py`` (``--jumps 30 --repeats 3``; ``--quick``: 4 jumps with
 0.1 s rests at 200 Hz, one run each, without the solve_ivp fit). With ``--coverage 20`` it runs
@@ -251,6 +252,13 @@ def main() -> None:
         ratio = statistics.median(times[label]) / statistics.median(times['batched'])
         print(f'  ratio {label} / batched: {ratio:.1f}x')
     ref = results['batched']
+    # the recording's truth (a fixed seed: the outcome is reproducible, not a coverage study)
+    true = [truth.c_y, truth.slip, truth.tau_stall / base.tau_stall]
+    covered = [abs(v - t) <= ref.t95 * sd for v, t, sd in
+               zip(ref.estimate, true, ref.std, strict=True)]
+    oracle.check('batched 95% intervals cover the truth', all(covered), ', '.join(
+        f'{n} {v:.5g} vs {t:.5g}' for n, v, t in zip(ref.names, ref.estimate, true,
+                                                      strict=True)))
     for label in ('one batch per point', 'solve_ivp per jump'):
         if label not in results:
             continue  # not run (--ways, or --quick without the solve_ivp fit)
