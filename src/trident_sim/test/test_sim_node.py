@@ -335,6 +335,23 @@ def test_an_integer_for_a_double_in_the_yaml_is_accepted(processes, client, exec
     assert [(v.type, v.double_value) for v in reply.values] == [(3, 0.0), (3, 2.0)]  # DOUBLE
 
 
+def test_a_robot_profile_replaces_the_start_up_slip_with_its_fitted_one(processes, client,
+                                                                       executor, spin):
+    # as the bringup starts it with robot:=paper_fit: its trident.yaml gives slip 5 mm
+    from rcl_interfaces.srv import GetParameters
+
+    from trident_sim.params import load_params
+
+    proc = processes.start('trident_sim', 'sim_node', '--ros-args', '-p',
+                           'params_file:=paper_fit', '-p', 'slip:=0.005')
+    get = client.create_client(GetParameters, '/sim_node/get_parameters')
+    assert spin(executor, get.service_is_ready, 20.0), processes.output(proc)
+    reply = call(executor, spin, get, GetParameters.Request(names=['params_file', 'slip']))
+    assert reply.values[0].string_value == 'paper_fit'
+    assert reply.values[1].double_value == pytest.approx(load_params('paper_fit').slip)
+    assert load_params('paper_fit').slip != pytest.approx(0.005)
+
+
 def test_the_node_claims_its_namespace_latched_with_the_given_token(
         processes, client, executor, spin, make_node):
     from std_msgs.msg import String

@@ -1,6 +1,7 @@
 """Model parameters of Trident Climber (SI units) from the robot file, and motor presets."""
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
 import math
 import re
@@ -206,3 +207,17 @@ def load_params(path: str | None = None, motor: str | None = None,
     params = RobotParams.from_robot(robot, motor)
     return replace(params, **{k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v
                               for k, v in overrides.items()})
+
+
+def overlay_values(path: str | None, names: Sequence[str]) -> dict[str, float]:
+    """Return those of ``names`` (RobotParams fields) that an overlay or profile changes.
+
+    A value the overlay sets equal to the packaged robot's is not told apart from an unset
+    one (both leave the robot as it is).
+
+    :raises ParamError: as :func:`load_params`.
+    """
+    if not path:
+        return {}
+    mine, packaged = load_params(path), load_params(None)
+    return {n: getattr(mine, n) for n in names if getattr(mine, n) != getattr(packaged, n)}

@@ -48,7 +48,7 @@ from trident_msgs.msg import GaitPulse, MarkerSet, MotorState, PulseStatus, Tele
 from trident_sim.backend import SimBackend, StatusEvent, start_state
 from trident_sim.marker_msg import MarkerSetBuilder
 from trident_sim.markers import MARKER_RATE, MarkerConfig, MarkerFrame, MarkerSource
-from trident_sim.params import ParamError, RobotParams, load_params
+from trident_sim.params import ParamError, RobotParams, load_params, overlay_values
 
 CONTROL_RATE = 1000.0  # [Hz] the firmware's PD loop
 # [s] wall period of the stepping timer in real-time mode: a wake-up of an rclpy executor costs
@@ -76,6 +76,7 @@ class SimNode(Node):
         super().__init__('sim_node', **kwargs)
         self._declare_parameters()
         try:
+            self._adopt_profile_values()
             self._params = self._robot_params({})
             marker_config = self._marker_config({})
         except (ParamError, ValueError) as err:  # e.g. a params_file that is not a robot file
@@ -188,6 +189,23 @@ class SimNode(Node):
                 read_only=True)),
             TOKEN_PARAMETER,
         ])
+
+    def _adopt_profile_values(self) -> None:
+        """Take kp, kd and slip from the params_file where it changes them (a fitted profile).
+
+        Those three are also node parameters, whose start-up values (sim_node.yaml, the
+        bringup's trident.yaml: slip 5 mm) would otherwise replace the profile's fitted ones,
+        e.g. paper_fit's slip of 6.0 mm. The parameters are set to the profile's values, so
+        they show what is simulated; a change at run time still applies.
+
+        :raises ParamError: for a params_file that cannot be read.
+        """
+        path = self.get_parameter('params_file').value
+        carried = overlay_values(path, ('kp', 'kd', 'slip'))
+        if carried:
+            self.set_parameters([Parameter(n, value=float(v)) for n, v in carried.items()])
+            self.get_logger().info(f'from {path}: ' + ', '.join(
+                f'{n} {v:.6g}' for n, v in carried.items()) + ' (replacing the node defaults)')
 
     def _robot_params(self, changes: dict[str, object]) -> RobotParams:
         g = self.get_parameter
