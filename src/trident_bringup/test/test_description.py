@@ -186,7 +186,8 @@ def test_launch_file_declares_the_bringup_flags_and_starts_their_node_set(monkey
     entities = module.generate_launch_description().args[0]
     declared = [(e.args[0], e.kwargs['default_value']) for e in entities[:-1]]
     assert declared == [('backend', 'sim'), ('port', ''), ('record', 'false'), ('bag', ''),
-                        ('real_time_factor', '1.0'), ('telemetry_rate', '200.0'),
+                        ('real_time_factor', '1.0'), ('robot', 'printed'),
+                        ('telemetry_rate', '200.0'),
                         ('config', ''), ('namespace', ''), ('discovery_range', 'LOCALHOST'),
                         ('static_peers', ''), ('enclave', ''), ('keystore', '')]
     assert all(e.kwargs['description'] for e in entities[:-1])
@@ -203,6 +204,42 @@ def test_launch_file_declares_the_bringup_flags_and_starts_their_node_set(monkey
     cmd = started[2].kwargs['cmd']
     assert cmd[0] == sys.executable and cmd[1].endswith(
         'trident_emulator/lib/trident_emulator/teensy_emulator')
+
+
+def test_robot_profile_reaches_sim_node_as_its_params_file(monkeypatch, tmp_path):
+    """``robot:=paper_fit`` (launch) and ``--robot paper_fit`` (bringup) set sim_node's overlay."""
+    def sim_params(specs):
+        return next(s for s in specs if s.executable == 'sim_node').parameters
+
+    assert sim_params(describe(BringupOptions()))['params_file'] == 'printed'
+    ns = build_parser().parse_args(['--robot', 'paper_fit'])
+    sim = next(s for s in describe(options_from_args(ns)) if s.executable == 'sim_node')
+    assert sim.parameters['params_file'] == 'paper_fit'
+    assert '-p' in sim.ros_arguments() and 'params_file:=paper_fit' in sim.ros_arguments()
+    # an overlay file is passed absolute (the nodes may start elsewhere); a missing one refused
+    overlay = tmp_path / 'my_robot.yaml'
+    overlay.write_text('drag: {vertical: {value: 0.6, unit: N, source: test}}\n')
+    monkeypatch.chdir(tmp_path)
+    assert sim_params(describe(BringupOptions(robot='my_robot.yaml')))['params_file'] == str(
+        overlay)
+    with pytest.raises(DescriptionError, match='robot missing.yaml: no such file'):
+        describe(BringupOptions(robot='missing.yaml'))
+    with pytest.raises(DescriptionError, match='robot is empty'):
+        BringupOptions(robot=' ')
+    # the real robot has no profile: the driver gets no params_file
+    assert all('params_file' not in s.parameters
+               for s in describe(BringupOptions(backend=Backend.ROBOT, robot='paper_fit')))
+    # and through the launch file (the framework stood in for, as above)
+    _fake_launch_modules(monkeypatch)
+    spec = importlib.util.spec_from_file_location('trident_launch_fake_robot', LAUNCH_FILE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    entities = module.generate_launch_description().args[0]
+    context = {e.args[0]: e.kwargs['default_value'] for e in entities[:-1]}
+    context['robot'] = 'paper_fit'
+    nodes = [a for a in entities[-1].kwargs['function'](context)
+             if a.kwargs.get('executable') == 'sim_node']
+    assert [a.kwargs['parameters'][-1]['params_file'] for a in nodes] == ['paper_fit']
 
 
 @pytest.mark.skipif(importlib.util.find_spec('launch_ros') is None,

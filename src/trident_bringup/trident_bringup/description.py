@@ -65,6 +65,11 @@ LAUNCH_ARGUMENTS = (
     LaunchArgument('bag', '', 'bag folder for record:=true (default rosbag2_<date>-<time>)'),
     LaunchArgument('real_time_factor', '1.0',
                    'sim only: simulated seconds per wall second (0 = as fast as possible)'),
+    # docs/model.md#profiles: a name resolves to trident_description's robot_NAME.yaml
+    LaunchArgument('robot', 'printed',
+                   'sim only: robot profile (printed: the robot file as the paper prints it, '
+                   'paper_fit: fitted to its experiments; docs/model.md#profiles) or a '
+                   'robot-file overlay path (sim_node params_file)'),
     LaunchArgument('telemetry_rate', '200.0',
                    'JointState/MotorState rate of the backend [Hz], 1..1000'),
     LaunchArgument('config', '', f'bringup parameter file (default share/{BRINGUP_PACKAGE}/'
@@ -141,6 +146,7 @@ class BringupOptions:
     record: bool = False
     bag: str = ''
     real_time_factor: float = 1.0
+    robot: str = 'printed'  # robot profile or overlay path of the sim (docs/model.md#profiles)
     telemetry_rate: float = 200.0
     config: str = ''
     namespace: str = ''
@@ -177,11 +183,14 @@ class BringupOptions:
             raise DescriptionError(str(exc)) from None
         return cls(backend=backend, port=merged['port'], record=record in ('true', '1'),
                    bag=merged['bag'], config=merged['config'], namespace=merged['namespace'],
-                   access=access, **floats)
+                   robot=merged['robot'], access=access, **floats)
 
     def __post_init__(self) -> None:
         if self.real_time_factor < 0.0:
             raise DescriptionError(f'real_time_factor {self.real_time_factor} must be >= 0')
+        if not self.robot.strip():
+            raise DescriptionError('robot is empty: name a profile (printed, paper_fit) or an '
+                                   'overlay file')
         if not 1.0 <= self.telemetry_rate <= 1000.0:
             raise DescriptionError(f'telemetry_rate {self.telemetry_rate} Hz outside 1..1000')
         try:
@@ -219,6 +228,20 @@ def bringup_config(options: BringupOptions) -> str:
     return share_file(BRINGUP_PACKAGE, 'config', BRINGUP_CONFIG)
 
 
+def robot_overlay(options: BringupOptions) -> str:
+    """Return the sim's ``params_file``: a profile name as given, an overlay file absolute.
+
+    A name has no ``/`` or ``.`` (trident_sim.params.PROFILE_NAME); sim_node resolves it and
+    refuses an unknown one, naming the known profiles.
+    """
+    if '/' not in options.robot and '.' not in options.robot:
+        return options.robot
+    if not os.path.isfile(options.robot):
+        raise DescriptionError(f'robot {options.robot}: no such file (a profile name has no '
+                               '/ or .)')
+    return os.path.abspath(options.robot)
+
+
 def describe(options: BringupOptions) -> list[NodeSpec]:
     """Return the processes of the bringup in start order (recorder, backend, mocap, gait)."""
     config = bringup_config(options)
@@ -234,7 +257,9 @@ def describe(options: BringupOptions) -> list[NodeSpec]:
         specs.append(NodeSpec('trident_sim', 'sim_node', 'sim_node', (sim_yaml, config), {
             'use_sim_time': False, 'publish_clock': True,
             'real_time_factor': options.real_time_factor,
-            'telemetry_rate': options.telemetry_rate, **framed}))
+            'telemetry_rate': options.telemetry_rate,
+            # sim_node resolves the profile name and refuses an unknown one, naming the known
+            'params_file': robot_overlay(options), **framed}))
     else:
         port = options.port or (emulator_port(ns) if options.backend is Backend.EMULATOR
                                 else DEFAULT_PORT)
