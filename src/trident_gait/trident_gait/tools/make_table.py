@@ -6,6 +6,9 @@ Run from the workspace root (one simulated jump per grid point, a few seconds)::
 
 which runs ``ros2 run trident_sim sweep`` on the grid below and converts its ``sweep.csv``;
 ``--sweep-csv PATH`` converts a sweep made by hand (it must be a full gamma_max x omega_c grid).
+``--params paper_fit`` makes the table of a robot profile (docs/model.md#profiles), the sweep
+run with that profile; ``gait_node``'s ``displacement_table`` parameter then plans ``steer``
+with it.
 
 ``--spread PATH`` adds the spread of a ``ros2 run trident_sim uncertainty`` study on the same
 grid (its ``uncertainty.csv``): ``dx_std`` and ``dy_std``, the standard deviation per pulse [m]
@@ -65,12 +68,17 @@ class SweepCsvError(ValueError):
     """The sweep CSV is missing, lacks a column or is not a full grid."""
 
 
-def sweep_args(out: pathlib.Path, omega_e_deg: float, motor: str) -> list[str]:
-    """Return the ``sweep`` command-line arguments for the table's grid."""
+def sweep_args(out: pathlib.Path, omega_e_deg: float, motor: str,
+               params: str | None = None) -> list[str]:
+    """Return the ``sweep`` command-line arguments for the table's grid.
+
+    :param params: robot profile name or overlay path (docs/model.md#profiles); None: none.
+    """
+    robot = [] if params is None else ['--params', params]
     return ['--gamma-min', f'{GAMMA[0]:g}', '--gamma-max', f'{GAMMA[1]:g}',
             '--gamma-step', f'{GAMMA[2]:g}', '--omega-min', f'{OMEGA[0]:g}',
             '--omega-max', f'{OMEGA[1]:g}', '--omega-step', f'{OMEGA[2]:g}',
-            '--omega-e', f'{omega_e_deg:g}', '--motor', motor, '--out', str(out),
+            '--omega-e', f'{omega_e_deg:g}', '--motor', motor, *robot, '--out', str(out),
             '--no-plots', '--quiet']
 
 
@@ -245,6 +253,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--omega-e-deg', type=float, default=math.degrees(PAPER_OMEGA_E),
                         help='extension rate [deg/s] of the sweep')
     parser.add_argument('--motor', default='75:1', help='trident_sim motor preset')
+    parser.add_argument('--params', default=None,
+                        help='robot profile (printed, paper_fit) or robot-file overlay of the '
+                        'sweep (docs/model.md#profiles); default: the robot file')
     parser.add_argument('--spread', type=pathlib.Path,
                         help='uncertainty.csv of trident_sim uncertainty: add dx_std/dy_std')
     parser.add_argument('--means-from', type=pathlib.Path,
@@ -258,6 +269,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--uncertainty-csv', type=pathlib.Path,
                         help='--map: convert this uncertainty.csv instead of running the study')
     args = parser.parse_args(argv)
+    if args.params is not None and (args.map or args.means_from or args.sweep_csv):
+        parser.error('--params applies to the sweep this tool runs: not with --map, '
+                     '--means-from or --sweep-csv (run those studies with --params)')
     if args.map:
         return make_map(args.out, args.samples, args.workers, args.uncertainty_csv)
     if args.means_from is not None:
@@ -267,7 +281,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if csv_path is None:
             from trident_sim.studies import sweep
 
-            run = sweep_args(pathlib.Path(tmp), args.omega_e_deg, args.motor)
+            run = sweep_args(pathlib.Path(tmp), args.omega_e_deg, args.motor, args.params)
             if sweep.main(run) != 0:
                 print('make_table: the sweep failed', file=sys.stderr)
                 return 1
