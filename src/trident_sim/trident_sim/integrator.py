@@ -470,11 +470,8 @@ class _Run:
                 if act.size == 0:
                     return
         integ = self.integ
-        t0, y0, f0 = self.t[act], self.y[act], self.f[act]
-        t_next, t_bp = self.step_bounds(act)
-        h = np.minimum(self.h[act], t_next - t0)
+        t0, y0, f0, h, t_next, t_bp, ctx = self.step_start(act)
         hit = h >= t_next - t0
-        ctx = self.context(act)
         n = act.size
         K = np.empty((7, n, NY))
         K[0] = f0
@@ -499,11 +496,17 @@ class _Run:
         self.accept(act[ok], t0[ok], y0, t1[ok], y1[ok], dense, K[6], fy1[ok],
                     hit[ok] & (t1[ok] == t_bp[ok]))
 
-    def step_bounds(self, act: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return where the steps of ``act`` must end at the latest, and their breakpoints."""
+    def step_start(self, act: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Return t, y, f, the step to try, its latest end, the breakpoints, the context.
+
+        A step ends at the point's next breakpoint or its t_max at the latest.
+        """
+        t0 = self.t[act]
         seg = self.seg[act]
         t_bp = np.where(seg < SEG_DONE, self.bp[act, np.minimum(seg, 2)], np.inf)
-        return np.minimum(t_bp, self.t_max[act]), t_bp
+        t_next = np.minimum(t_bp, self.t_max[act])
+        h = np.minimum(self.h[act], t_next - t0)
+        return t0, self.y[act], self.f[act], h, t_next, t_bp, self.context(act)
 
     def control(self, act: np.ndarray, h: np.ndarray, err: np.ndarray, y1: np.ndarray,
                 exponent: float) -> np.ndarray:
@@ -544,11 +547,8 @@ class _Run:
         df/dt term). W = I - h*D*J is inverted once per step and serves the three stages.
         """
         integ = self.integ
-        t0, y0, f0 = self.t[act], self.y[act], self.f[act]
-        t_next, t_bp = self.step_bounds(act)
-        h = np.minimum(self.h[act], t_next - t0)
+        t0, y0, f0, h, t_next, t_bp, ctx = self.step_start(act)
         hit = h >= t_next - t0
-        ctx = self.context(act)
         hc = h[:, None]
         w = np.eye(NY) - (ROS_D * h)[:, None, None] * self.jacobian(act, t0, y0, f0)
         w_inv = np.linalg.inv(w)
