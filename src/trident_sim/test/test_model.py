@@ -205,14 +205,18 @@ def test_stiff_rest_follows_a_head_floating_through_the_rest_in_fewer_steps():
         return BatchIntegrator(robot, rtol=rtol, atol=rtol * 1e-3, stiff_rest=stiff).run(
             arrays, rest_state(2), mode='climb', t_max=end, record=True)
     ref, rk, ros = run(False, 1e-9), run(False, 1e-6), run(True, 1e-6)
-    t = np.linspace(0.0, end.min(), 400)
+    t = np.linspace(0.0, end.min(), 4000)
     for k in range(2):
         assert [e for _, e in ros.events[k]] == [e for _, e in ref.events[k]]
         assert 'liftoff' in [e for te, e in ros.events[k] if te > arrays.breakpoints[k, 1]]
-        # joint angles as calibrate samples them (Hermite between the steps): RK45 at this
-        # tolerance is off by up to 4e-5 rad, the encoder's noise is 1e-3
-        g_ref, g_ros = (joint_angles_at(t, np.array(o.traces[k].t), np.array(o.traces[k].y))
-                        for o in (ref, ros))
-        assert np.max(np.abs(g_ros - g_ref)) < 1e-4  # [rad]
+        # joint angles as calibrate samples them (Hermite between the steps), against the
+        # reference: in the rest within 1e-4 rad (the encoder's noise is 1e-3); over the whole
+        # pulse no worse than RK45 at the same tolerance (up to the landing's kink, where
+        # both are off by the landing's shift, up to about 1 mrad)
+        g_ref, g_rk, g_ros = (joint_angles_at(t, np.array(o.traces[k].t),
+                                              np.array(o.traces[k].y)) for o in (ref, rk, ros))
+        rest = t > arrays.breakpoints[k, 1]
+        assert np.max(np.abs(g_ros - g_ref)[rest]) < 1e-4  # [rad]
+        assert np.max(np.abs(g_ros - g_ref)) <= np.max(np.abs(g_rk - g_ref)) + 1e-5
         assert ros.y[k, 0:2] == pytest.approx(ref.y[k, 0:2], abs=2e-5)  # [m] the float's drift
     assert ros.n_steps.max() < 0.5 * rk.n_steps.max()

@@ -488,7 +488,7 @@ class _Run:
         ok = self.control(act, h, err, y1, 0.2)
         if not np.any(ok):
             return
-        K, y0, h = K[:, ok], y0[ok], h[ok]
+        K, y0, h = K[:, ok], y0[ok], t1[ok] - t0[ok]  # the step taken (to a breakpoint)
 
         def dense(m: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
             Qm = integ.dense_coefficients(K[:, m])
@@ -567,7 +567,7 @@ class _Run:
         ok = self.control(act, h, err, y1, 1.0 / 3.0)
         if not np.any(ok):
             return
-        y0, h, k1, k2 = y0[ok], h[ok], k1[ok], k2[ok]
+        y0, h, k1, k2 = y0[ok], t1[ok] - t0[ok], k1[ok], k2[ok]
 
         def dense(m: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
             # ode23s' continuous extension (Shampine & Reichelt 1997)
