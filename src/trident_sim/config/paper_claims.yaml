@@ -83,6 +83,17 @@ claims:
     place: 'paper, Results: about 50 deg gives negligible net vertical progress (reattachment costs 5-10 mm)'
     note: '"negligible": met when below 1 cm/s at 1.3 Hz, i.e. under 8 mm per pulse'
     role: predict
+  - id: lateral_underprediction
+    what: lateral displacement of a lateral jump (its size at the apex), robot less the paper's model
+    metric: apex_dx
+    value: 0.0125
+    unit: m
+    sd_assumed: 0.0025
+    pulse: {gamma_max: 50, omega_c: 2000, omega_e: 900, rest: 0.3}
+    kind: relative
+    place: 'paper, Results: its model under-predicts the lateral displacement by 10-15 mm'
+    note: 'the range as 12.5 +- 2.5 mm; the pulse is not printed, the lateral regime (50 deg, 2000/900 deg/s) assumed. A profile standing for the robot gives its |apex dx| less the printed model''s (the paper''s model), so printed is 0 by definition'
+    role: predict
   - id: model_peak_apex
     what: peak apex rise of the parameter variation (880 points, drag, omega_E 500 deg/s)
     metric: peak_apex_dy
@@ -139,4 +150,37 @@ claims:
     design: {motor: '100:1', L: 0.141, kp: 1.1, kd: 0.05}
     kind: model
     place: 'paper, table "Design vectors": 100:1 optimum, 93 mm'
+    role: model
+  - id: reoptimised_50
+    what: drag-free apex rise of the 50:1 design re-optimised in this model (optimize, from the paper's vector)
+    metric: apex_dy
+    value: 0.055
+    unit: m
+    pulse: {gamma_max: 125, omega_c: 718, omega_e: 682, rest: 0.3}
+    design: {motor: '50:1'}
+    kind: optimum
+    place: 'paper, table "Design vectors": 50:1 optimum, 55 mm'
+    note: 'Nelder-Mead over L, gamma_max, omega_C, omega_E, Kp, Kd within optimize''s bounds, 300 jumps from the paper''s vector'
+    role: model
+  - id: reoptimised_75
+    what: drag-free apex rise of the 75:1 design re-optimised in this model (optimize, from the paper's vector)
+    metric: apex_dy
+    value: 0.122
+    unit: m
+    pulse: {gamma_max: 140, omega_c: 1580, omega_e: 900, rest: 0.3}
+    design: {motor: '75:1'}
+    kind: optimum
+    place: 'paper, table "Design vectors": 75:1 optimum, 122 mm'
+    note: 'Nelder-Mead over L, gamma_max, omega_C, omega_E, Kp, Kd within optimize''s bounds, 300 jumps from the paper''s vector'
+    role: model
+  - id: reoptimised_100
+    what: drag-free apex rise of the 100:1 design re-optimised in this model (optimize, from the paper's vector)
+    metric: apex_dy
+    value: 0.093
+    unit: m
+    pulse: {gamma_max: 132, omega_c: 1324, omega_e: 718, rest: 0.3}
+    design: {motor: '100:1'}
+    kind: optimum
+    place: 'paper, table "Design vectors": 100:1 optimum, 93 mm'
+    note: 'Nelder-Mead over L, gamma_max, omega_C, omega_E, Kp, Kd within optimize''s bounds, 300 jumps from the paper''s vector'
     role: model

@@ -8,9 +8,11 @@ import pytest
 
 from trident_sim.params import ParamError, load_params
 from trident_sim.studies import reproduce as rp
+from trident_sim.studies.optimize import Design
 
 COMMITTED = pathlib.Path(__file__).resolve().parents[3] / 'docs' / 'reproduction'
-QUICK = ('apex_rise_peak', 'net_rise_vertical_step', 'efficiency_peak', 'design_optimum_75')
+QUICK = ('apex_rise_peak', 'net_rise_vertical_step', 'efficiency_peak', 'design_optimum_75',
+         'lateral_underprediction')
 
 
 def test_a_quick_subset_matches_the_committed_claims(tmp_path):
@@ -53,3 +55,25 @@ def test_profiles_are_names_for_params_and_an_unknown_one_is_named():
     with pytest.raises(ParamError, match="robot profile 'paper_fitt' unknown"):
         load_params('paper_fitt')
     assert rp.main(['--out', 'unused', '--only', 'no_such_claim']) == 1
+
+
+def test_lateral_underprediction_is_the_profile_against_the_printed_model():
+    res = rp.reproduce(['printed', 'paper_fit'], only=['lateral_underprediction'])[0]
+    assert res.values['printed'] == 0.0  # the paper's model against itself
+    assert res.claim.value == pytest.approx(0.0125) and res.claim.sd == pytest.approx(0.0025)
+    assert res.how('paper_fit') == 'predicted' and math.isfinite(res.values['paper_fit'])
+
+
+def test_the_report_tables_the_design_optimisation_per_motor():
+    claims = {c.id: c for c in rp.load_claims()}
+    # a short search from the paper's vector keeps at least the vector's own apex rise
+    found = rp.optimum(claims['reoptimised_75'], load_params(None), max_evals=20)
+    start = rp.design_value(claims['design_optimum_75'], load_params(None))
+    assert found.motor == '75:1' and found.apex_dy >= start - 1e-4
+    design = Design('75:1', (0.204, 2.376, 25.24, 18.34, 1.59, 0.039), 0.2196, 300, False)
+    results = [rp.ClaimResult(claims['design_optimum_75'], {'printed': 0.1785}),
+               rp.ClaimResult(claims['reoptimised_75'], {'printed': 0.2196}, design)]
+    lines = rp.optimisation_table(results)
+    row = next(line for line in lines if line.startswith('| 75:1 |'))
+    assert '182 mm, 140°, 1580/900 °/s' in row and '122.0 mm' in row and '178.5 mm' in row
+    assert '204 mm, 136°' in row and '219.6 mm (budget spent, not converged)' in row

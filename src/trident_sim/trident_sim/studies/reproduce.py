@@ -9,6 +9,13 @@ ratio and a verdict, and whether the paper_fit profile was fitted to it or predi
 ``claims.csv``, ``report.md`` and its figures (PNG) to DIR. The library API is
 :func:`reproduce`; docs/reproduction/report.md is its output, committed.
 
+Besides the experiments and the paper's model results: the paper's parameter variation
+(``sweep`` claims), its design optimisation re-run here per motor (``optimum`` claims, with
+the report's design-optimisation table of the printed and the re-optimised vectors), and a
+claim about the robot against the paper's model (``relative``: the profile's value less the
+printed robot's, e.g. the lateral under-prediction). A default run takes about 2 minutes on
+2 cores.
+
 Verdicts: an experiment the profile was fitted to is ``met`` inside the paper's error bar
 (sd, or the assumed one); a predicted claim or a model result within 15% of the paper's value
 (a claim of 0, "negligible": within its sd); otherwise ``missed``.
@@ -29,9 +36,11 @@ import yaml
 from trident_common.pulse import Pulse
 from trident_sim.model import simulate_jump
 from trident_sim.params import ParamError, RobotParams, load_params
+from trident_sim.studies.optimize import Design
 from trident_sim.studies.summary import METRICS, TableFit, TableRow, table_metrics
 
 SWEEP_METRICS = {'peak_apex_dy': 'm', 'peak_gamma_max': 'rad', 'peak_omega_c': 'rad/s'}
+REOPTIMISE_EVALS = 300  # jumps per motor of the re-optimisation (optimize's default budget)
 PREDICT_TOLERANCE = 0.15  # a predicted claim is met within 15% of the paper's value
 DEG = math.pi / 180.0
 DEFAULT_PROFILES = ('printed', 'paper_fit')
@@ -53,7 +62,10 @@ class Claim:
     sd: float  # the paper's error bar, or the assumed one (``assumed``)
     assumed: bool
     pulse: Pulse
-    kind: str  # 'experiment' (on the robot) or 'model' (the paper's model)
+    # 'experiment' (on the robot), 'model' (the paper's model), 'sweep' (its parameter
+    # variation), 'optimum' (its design optimisation re-run here), 'relative' (the robot
+    # against the paper's model: the profile's value less the printed robot's)
+    kind: str
     place: str
     role: str  # 'fit', 'predict', or 'model' (a model result, not a profile's target)
     note: str = ''
@@ -169,12 +181,34 @@ def design_value(claim: Claim, base: RobotParams) -> float:
     return simulate_jump(p, claim.pulse, drag=False).apex_dy
 
 
+def optimum(claim: Claim, base: RobotParams, max_evals: int = REOPTIMISE_EVALS
+            ) -> Design:
+    """Re-run the paper's design optimisation for the claim's motor from the paper's vector.
+
+    Drag free and without stops (optimize's model study), so a profile's drag and slip do
+    not enter.
+    """
+    from trident_sim.studies.optimize import optimize_motor
+
+    return optimize_motor(base, (claim.design or {}).get('motor', '75:1'), 'paper',
+                          max_evals=max_evals)
+
+
+def relative_value(claim: Claim, params: RobotParams) -> float:
+    """Return |metric| under ``params`` less under the printed robot (the paper's model)."""
+    row = TableRow(claim.pulse, claim.metric, claim.value, 1.0, 1)
+    mine, printed = (abs(float(v[0])) for v in table_metrics(
+        [params, load_params(None)], [row], rtol=1e-8, atol=1e-11))
+    return mine - printed
+
+
 @dataclass
 class ClaimResult:
     """A claim and this model's value under each profile."""
 
     claim: Claim
     values: dict[str, float]
+    design: Design | None = None  # a re-optimised design vector (kind 'optimum')
 
     def ratio(self, profile: str) -> float:
         """Return model / paper (NaN for a claim of 0)."""
@@ -256,6 +290,7 @@ def reproduce(profiles: Sequence[str] = DEFAULT_PROFILES, claims: Sequence[Claim
                               f'{", ".join(c.id for c in claims)})')
         claims = [c for c in claims if c.id in only]
     results = [ClaimResult(c, {}) for c in claims]
+    optima: dict[RobotParams, dict[str, Design]] = {}
     for name in profiles:
         params = profile_params(name)
         exp = [k for k, c in enumerate(claims) if c.kind == 'experiment']
@@ -267,6 +302,18 @@ def reproduce(profiles: Sequence[str] = DEFAULT_PROFILES, claims: Sequence[Claim
         for k, c in enumerate(claims):
             if c.kind == 'model':
                 results[k].values[name] = design_value(c, params)
+            elif c.kind == 'relative':
+                results[k].values[name] = relative_value(c, params)
+            elif c.kind == 'optimum':
+                # drag free: the profiles' drag and slip do not enter, so one search serves
+                # every profile with the same other parameters
+                key = replace(params, c_x=0.0, c_y=0.0, slip=0.0)
+                if key not in optima:
+                    optima[key] = {}
+                if c.id not in optima[key]:
+                    optima[key][c.id] = optimum(c, params)
+                results[k].design = optima[key][c.id]
+                results[k].values[name] = optima[key][c.id].apex_dy
         swept = [k for k, c in enumerate(claims) if c.kind == 'sweep']
         if swept:
             var = variation(params, workers=workers, cluster=cluster)
@@ -416,8 +463,45 @@ def format_report(results: Sequence[ClaimResult], profiles: Sequence[str], comma
                          + f', {r.verdict(p)}, {r.how(p)}')
         cells.append(c.place + (f'; {c.note}' if c.note else ''))
         lines.append('| ' + ' | '.join(cells) + ' |')
+    lines += optimisation_table(results)
     lines += ['', *(f'![{f}]({f})' for f in figures)]
     return '\n'.join(lines) + '\n'
+
+
+def _vector(x: Sequence[float]) -> str:
+    L, gm, wc, we, kp, kd = x
+    return (f'{L * 1e3:.0f} mm, {math.degrees(gm):.0f}°, {math.degrees(wc):.0f}/'
+            f'{math.degrees(we):.0f} °/s, {kp:.2g}, {kd:.2g}')
+
+
+def optimisation_table(results: Sequence[ClaimResult]) -> list[str]:
+    """Return the report's design-optimisation table: per motor, printed and re-optimised."""
+    from trident_sim.studies.optimize import PAPER
+
+    printed = {r.claim.design.get('motor'): r for r in results
+               if r.claim.kind == 'model' and r.claim.design}
+    again = {r.design.motor: r for r in results if r.design is not None}
+    motors = [m for m in PAPER if m in printed or m in again]
+    if not motors:
+        return []
+    lines = ['', '## Design optimisation, per motor', '',
+             "Drag free, no joint stops (the paper's model study, the same under every "
+             "profile). The vectors: L, γ_max, ω_C/ω_E, K_p, K_d. Re-optimised: `optimize`'s "
+             f"Nelder-Mead from the paper's vector, {REOPTIMISE_EVALS} jumps per motor "
+             '(whether the simplex converged in that budget is said).', '',
+             "| motor | the paper's vector | the paper's apex rise | this model, the paper's "
+             'vector | re-optimised vector | this model, re-optimised |',
+             '|---|---|---|---|---|---|']
+    for m in motors:
+        r = printed.get(m) or again[m]
+        value = next(iter(printed[m].values.values())) if m in printed else math.nan
+        d = again[m].design if m in again else None
+        lines.append(f'| {m} | {_vector(PAPER[m])} | {_fmt(r.claim.value, "m")} | '
+                     f'{_fmt(value, "m")} | '
+                     + (f'{_vector(d.x)} | {_fmt(d.apex_dy, "m")}'
+                        + ('' if d.converged else ' (budget spent, not converged)')
+                        if d else '- | -') + ' |')
+    return lines
 
 
 def build_parser() -> argparse.ArgumentParser:
