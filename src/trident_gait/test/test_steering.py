@@ -152,3 +152,46 @@ def test_shaped_session_lands_within_a_centimetre_on_a_robot_weaker_than_the_map
     assert math.dist(pos, goal) <= 0.01
     assert session.pulses_sent <= first_total + 2
     assert model.jumps == session.pulses_sent  # every measured jump adapted the map
+
+
+def test_a_pulse_is_predicted_as_the_one_after_the_last_a_reversal_rising_more():
+    """A robot whose pulses carry over: a reversal rises 15 mm more, a repeat 12 mm less."""
+    from trident_gait.displacement_map import (
+        AFTER_REVERSAL,
+        AFTER_SAME,
+        ContextMap,
+        context_after,
+        default_map_path,
+        load_map,
+    )
+    from trident_gait.steering import ShapedSession
+
+    base = load_map(default_map_path())
+    model = ContextMap(base)
+    config = PlannerConfig(tolerance=0.015, max_pulses=40, wall=Rect(-1.0, -1.0, 1.0, 100.0))
+    errors = {AFTER_SAME: [], AFTER_REVERSAL: []}
+    pos, last, pid = (0.0, 0.0), None, 0
+    for goal_no in range(6):  # goals one after another, as a lab session steers them
+        goal = (pos[0] + (0.15 if goal_no % 2 else -0.1), pos[1] + 0.3)
+        session = ShapedSession(goal, pos, model, (), config, last_sign=last)
+        for _ in range(40):
+            pid += 1
+            decision = session.decide(pos, pid)
+            if decision.finished:
+                break
+            shape = decision.step.shape
+            context = context_after(last, shape)
+            d = base.predict(shape).mean
+            rise = {AFTER_SAME: -0.012, AFTER_REVERSAL: 0.015}.get(context, 0.0)
+            step = Displacement(d.dx, d.dy + rise)
+            if goal_no >= 3 and context is not None:  # the contexts have been seen by now
+                errors[context].append(abs(decision.step.step[1] - step.dy))
+            session.observe(decision.pulse, step)
+            pos, last = (pos[0] + step.dx, pos[1] + step.dy), math.copysign(1.0, shape.omega_c)
+        assert decision.reached, f'goal {goal_no}: {decision.message}'
+        assert math.dist(pos, goal) <= 0.015
+    # the map of all jumps alone would be off by about 12-15 mm in each context
+    for context, errs in errors.items():
+        assert errs and np.median(errs) < 0.005, (context, errs)
+    assert model.for_context(AFTER_REVERSAL) is model.after[AFTER_REVERSAL]
+    assert model.for_context(None) is model.every

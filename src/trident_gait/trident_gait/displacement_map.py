@@ -298,3 +298,63 @@ class AdaptiveMap:
             self.var[idx] += rate * (r_now * r_now - self.var[idx])
         self.jumps += 1
         return self.predict(shape)
+
+
+AFTER_SAME = 'after_same'  # a pulse that follows one to the same side
+AFTER_REVERSAL = 'after_reversal'  # a pulse that follows one to the other side
+
+
+def context_after(last_sign: float | None, shape: Shape) -> str | None:
+    """Return what ``shape`` follows, given the sign of the last pulse's omega_c (None: none)."""
+    if not last_sign:
+        return None
+    return AFTER_SAME if math.copysign(1.0, shape.omega_c) == last_sign else AFTER_REVERSAL
+
+
+class ContextMap:
+    """The adaptive map, and one more per what a pulse follows: a pulse to the same side or not.
+
+    The map is of single jumps from a body at rest. Climbing on, a pulse starts where the last
+    left the body: after one to the same side it goes further sideways and rises less, after a
+    reversal the reverse (in the sim at 1.3 Hz, 90 deg pulses rose 11-16 mm more than the map
+    after a reversal, 10-19 mm less after a pulse to the same side). Every jump adapts the map
+    of all jumps, and the map of its context; a pulse with none before it, or a context not yet
+    seen, is predicted from the map of all jumps.
+    """
+
+    def __init__(self, base: DisplacementMap, prior_weight: float = 3.0, memory: int = 20
+                 ) -> None:
+        self.base = base
+        self.every = AdaptiveMap(base, prior_weight, memory)
+        self.after = {c: AdaptiveMap(base, prior_weight, memory)
+                      for c in (AFTER_SAME, AFTER_REVERSAL)}
+
+    @property
+    def jumps(self) -> int:
+        """Return the jumps learnt."""
+        return self.every.jumps
+
+    def for_context(self, context: str | None) -> AdaptiveMap:
+        """Return the map that predicts a pulse in ``context`` (None: after no pulse)."""
+        m = self.after.get(context) if context is not None else None
+        return m if m is not None and m.jumps > 0 else self.every
+
+    def predict_arrays(self, gamma_max: np.ndarray, omega_c: np.ndarray,
+                       omega_e: np.ndarray) -> np.ndarray:
+        """Return the map of all jumps' (N, 4) rows (see :meth:`AdaptiveMap.predict_arrays`)."""
+        return self.every.predict_arrays(gamma_max, omega_c, omega_e)
+
+    def predict(self, shape: Shape) -> Prediction:
+        """Return the map of all jumps' prediction of one pulse."""
+        return self.every.predict(shape)
+
+    def update(self, shape: Shape, measured: Displacement, context: str | None = None
+               ) -> Prediction:
+        """Fold one measured jump into the map of all jumps and that of its ``context``.
+
+        :raises ValueError: the measurement is NaN or infinite.
+        """
+        out = self.every.update(shape, measured)
+        if context is not None:
+            self.after[context].update(shape, measured)
+        return out

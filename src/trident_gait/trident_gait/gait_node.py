@@ -48,7 +48,7 @@ from trident_gait.displacement import (
     default_table_path,
     load_table,
 )
-from trident_gait.displacement_map import AdaptiveMap, default_map_path, load_map
+from trident_gait.displacement_map import ContextMap, default_map_path, load_map
 from trident_gait.planner import PlanError, PlannerConfig, Point, Rect
 from trident_gait.progress import pulse_shape
 from trident_gait.regimes import (
@@ -224,7 +224,7 @@ class GaitNode(Node):
                       backend_grace=v['backend_grace'])
 
     def _build(self, v: dict[str, object]) -> tuple[GaitSettings, PlannerConfig,
-                                                     DisplacementModel, AdaptiveMap]:
+                                                     DisplacementModel, ContextMap]:
         """Build settings, planner config, the models (table, map); ValueError if inconsistent."""
         if v['planner'] not in PLANNERS:
             raise ValueError(f'planner {v["planner"]!r}: expected one of {", ".join(PLANNERS)}')
@@ -245,8 +245,8 @@ class GaitNode(Node):
         gaits = {r: make_gait(r, settings) for r in STEER_REGIMES}
         model = DisplacementModel(table, gaits, v['model_prior_weight'], v['model_memory'],
                                   prior_sigma=v['model_prior_sigma'])
-        shaped = AdaptiveMap(load_map(v['displacement_map'] or default_map_path()),
-                             v['model_prior_weight'], v['model_memory'])
+        shaped = ContextMap(load_map(v['displacement_map'] or default_map_path()),
+                            v['model_prior_weight'], v['model_memory'])
         return settings, config, model, shaped
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -507,8 +507,13 @@ class GaitNode(Node):
 
         def make_session(start: Point) -> SteerSession | ShapedSession:
             if shaped:
+                # what the body did last carries over (its swing, its lean on the wall), from
+                # the last pulse of any job
+                last = self.runner.last_flight
+                last_sign = math.copysign(1.0, last.pulse.omega_c) \
+                    if last is not None and last.pulse.omega_c != 0.0 else None
                 session = ShapedSession(target, start, self.shaped_map, obstacles, cfg, budget,
-                                        self.settings)
+                                        self.settings, last_sign=last_sign)
             else:
                 session = SteerSession(target, start, gaits, self.model, obstacles, cfg, budget)
             self.get_logger().info(f'steering from ({start[0]:.3f}, {start[1]:.3f}) to '

@@ -21,7 +21,7 @@ leaves its spread, or a plan the check refuses, is searched again.
 """
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 import math
 import time
@@ -29,7 +29,14 @@ import time
 import numpy as np
 from scipy.optimize import least_squares
 
-from trident_gait.displacement_map import AdaptiveMap, DisplacementMap, Shape
+from trident_gait.displacement_map import (
+    AFTER_REVERSAL,
+    AFTER_SAME,
+    AdaptiveMap,
+    ContextMap,
+    DisplacementMap,
+    Shape,
+)
 from trident_gait.planner import PlanError, PlannerConfig, Point, Rect, check_goal
 
 DEG = math.pi / 180.0
@@ -146,6 +153,21 @@ class Candidates:
                 merge: float) -> Candidates:
         """Predict every candidate and keep, per ``merge`` cell of step, the most precise."""
         rows = model.predict_arrays(lattice.gamma_max, lattice.omega_c, lattice.omega_e)
+        return cls.from_rows(rows, sigmas, merge)
+
+    @classmethod
+    def after(cls, lattice: Lattice, model: ContextMap, last_sign: float, sigmas: float,
+              merge: float) -> Candidates:
+        """Predict every candidate as the pulse after one whose omega_c had ``last_sign``."""
+        args = (lattice.gamma_max, lattice.omega_c, lattice.omega_e)
+        same = model.for_context(AFTER_SAME).predict_arrays(*args)
+        other = model.for_context(AFTER_REVERSAL).predict_arrays(*args)
+        rows = np.where((np.sign(lattice.omega_c) == last_sign)[:, None], same, other)
+        return cls.from_rows(rows, sigmas, merge)
+
+    @classmethod
+    def from_rows(cls, rows: np.ndarray, sigmas: float, merge: float) -> Candidates:
+        """Keep, of predicted (dx, dy, dx_std, dy_std) rows, the most precise per cell."""
         step, spread = rows[:, :2], np.abs(rows[:, 2:])
         reach = sigmas * np.hypot(spread[:, 0], spread[:, 1])
         rising = step[:, 1] > 1e-4  # a pulse that does not lift off goes nowhere
@@ -211,7 +233,9 @@ def check_tolerance(candidates: Candidates, tolerance: float, sigmas: float) -> 
 def plan_shaped(start: Point, goal: Point, model: AdaptiveMap | DisplacementMap,
                 lattice: Lattice, obstacles: Sequence[Rect] = (),
                 config: PlannerConfig = PlannerConfig(), budget: int | None = None,
-                candidates: Candidates | None = None) -> ShapedPlan:
+                candidates: Candidates | None = None, first: Candidates | None = None,
+                first_model: Callable[[Shape], AdaptiveMap | DisplacementMap] | None = None
+                ) -> ShapedPlan:
     """Plan the fewest shaped pulses from ``start`` to ``goal`` (wall frame, [m]).
 
     :param model: the (adapted) displacement map the pulses are predicted from
@@ -220,6 +244,9 @@ def plan_shaped(start: Point, goal: Point, model: AdaptiveMap | DisplacementMap,
     :param config: wall bounds, tolerance, margin, overshoot_sigmas, default budget
     :param budget: pulses left (``config.max_pulses`` when None)
     :param candidates: the lattice's predictions, when the caller has them
+    :param first: the predictions for the first pulse, when they differ (the pulse after the
+        last one sent: :meth:`Candidates.after`); the later ones come from ``candidates``
+    :param first_model: the map ``first`` predicted a shape from (a one-pulse plan lands on it)
     :return: the plan; empty when ``start`` is within tolerance
     :raises PlanError: the goal is infeasible (the message says why)
     """
@@ -237,34 +264,34 @@ def plan_shaped(start: Point, goal: Point, model: AdaptiveMap | DisplacementMap,
                         f'smallest rise {cand.step[:, 1].min():.3f} m of any pulse')
     g = np.asarray(goal, float)
     ceiling = goal[1] + tol
-    margin = config.obstacle_margin
-    grow = margin + cand.reach  # (m,) swing: margin plus the pulse's own spread
-    boxes = [(np.stack([ob.x_min - grow, ob.y_min - grow], axis=1),
-              np.stack([ob.x_max + grow, ob.y_max + grow], axis=1)) for ob in obstacles]
     w = config.wall
     # the last pulse is reshaped continuously: a lattice end this close to a landing counts
     capture = max(tol - cand.reach.min(), 0.0)
-    land_radius = np.maximum(tol - cand.reach, 0.0)
+    first = first or cand
+    layer_of = {id(c): _Layer(c, config, obstacles) for c in (first, cand)}
     positions = np.asarray([start], float)
     layers: list[tuple[np.ndarray, np.ndarray]] = []  # (parent, candidate) per kept position
     expanded = 0
     over_budget = True  # the loop ran out of pulses (not out of positions)
     for k in range(1, budget + 1):
+        c = first if k == 1 else cand
+        layer = layer_of[id(c)]
         p = positions[:, None, :]
-        q = p + cand.step[None, :, :]  # (n, m, 2)
+        q = p + c.step[None, :, :]  # (n, m, 2)
         expanded += positions.shape[0]
-        ok = (q[..., 1] + sigmas * cand.spread[None, :, 1] <= ceiling)
+        ok = (q[..., 1] + sigmas * c.spread[None, :, 1] <= ceiling)
         ok &= (q[..., 0] >= w.x_min) & (q[..., 0] <= w.x_max) & (q[..., 1] >= w.y_min) & \
             (q[..., 1] <= w.y_max)
-        for lo, hi in boxes:
+        for lo, hi in layer.boxes:
             ok &= ~_segment_hits(p, q, lo[None], hi[None])
         err = np.hypot(q[..., 0] - g[0], q[..., 1] - g[1])
-        land = ok & (err <= np.maximum(land_radius[None, :], capture))
+        land = ok & (err <= np.maximum(layer.land_radius[None, :], capture))
         if land.any():
-            score = np.where(land, err / np.maximum(land_radius[None, :], 1e-9), np.inf)
+            score = np.where(land, err / np.maximum(layer.land_radius[None, :], 1e-9), np.inf)
             i, j = np.unravel_index(int(np.argmin(score)), score.shape)
-            steps = _reconstruct(layers, cand, lattice, start, int(i), int(j))
-            steps = _land(steps, goal, model, config, obstacles)
+            steps = _reconstruct(layers, first, cand, lattice, start, int(i), int(j))
+            steps = _land(steps, goal, first_model(steps[0].shape) if k == 1 and
+                          first_model is not None else model, config, obstacles)
             end = steps[-1].end
             return ShapedPlan(tuple(steps), end, math.dist(end, goal), expanded,
                               time.perf_counter() - began, capture)
@@ -281,9 +308,9 @@ def plan_shaped(start: Point, goal: Point, model: AdaptiveMap | DisplacementMap,
         # this sort is most of a plan's time
         order = np.argsort(key * SORT_SPAN + np.minimum(dist * 1e6, SORT_SPAN - 1).astype(
             np.int64))
-        first = np.ones(order.size, bool)
-        first[1:] = key[order][1:] != key[order][:-1]
-        chosen = order[first]
+        new_cell = np.ones(order.size, bool)
+        new_cell[1:] = key[order][1:] != key[order][:-1]
+        chosen = order[new_cell]
         h = support_bound(g[None, :] - qq[chosen], cand.step)
         if not np.isfinite(h).any():
             over_budget = False  # every position is past the goal's reach, not the budget's
@@ -306,8 +333,25 @@ def plan_shaped(start: Point, goal: Point, model: AdaptiveMap | DisplacementMap,
                     f'tolerance {tol:.3f} m without climbing past the goal')
 
 
-def _reconstruct(layers: list[tuple[np.ndarray, np.ndarray]], cand: Candidates,
-                 lattice: Lattice, start: Point, i: int, j: int) -> list[ShapedStep]:
+@dataclass
+class _Layer:
+    """What a search layer derives from its candidates: the obstacles grown, landing radii."""
+
+    boxes: list[tuple[np.ndarray, np.ndarray]]
+    land_radius: np.ndarray  # (m,) [m]
+
+    def __init__(self, cand: Candidates, config: PlannerConfig, obstacles: Sequence[Rect]
+                 ) -> None:
+        grow = config.obstacle_margin + cand.reach  # (m,) swing: margin plus its own spread
+        self.boxes = [(np.stack([ob.x_min - grow, ob.y_min - grow], axis=1),
+                       np.stack([ob.x_max + grow, ob.y_max + grow], axis=1))
+                      for ob in obstacles]
+        self.land_radius = np.maximum(config.tolerance - cand.reach, 0.0)
+
+
+def _reconstruct(layers: list[tuple[np.ndarray, np.ndarray]], first: Candidates,
+                 cand: Candidates, lattice: Lattice, start: Point, i: int, j: int
+                 ) -> list[ShapedStep]:
     """Return the pulses from ``start`` to the landing step (j) from position ``i``."""
     chain = [j]
     for parents, choices in reversed(layers):
@@ -315,10 +359,11 @@ def _reconstruct(layers: list[tuple[np.ndarray, np.ndarray]], cand: Candidates,
         i = int(parents[i])
     chain.reverse()
     steps, p = [], start
-    for c in chain:
-        q = (p[0] + float(cand.step[c, 0]), p[1] + float(cand.step[c, 1]))
-        steps.append(ShapedStep(lattice.shape(int(cand.index[c])), p, q,
-                                (float(cand.spread[c, 0]), float(cand.spread[c, 1]))))
+    for k, n in enumerate(chain):
+        c = first if k == 0 else cand
+        q = (p[0] + float(c.step[n, 0]), p[1] + float(c.step[n, 1]))
+        steps.append(ShapedStep(lattice.shape(int(c.index[n])), p, q,
+                                (float(c.spread[n, 0]), float(c.spread[n, 1]))))
         p = q
     return steps
 
@@ -332,7 +377,7 @@ def _land(steps: list[ShapedStep], goal: Point, model: AdaptiveMap | Displacemen
     tolerance and still does not climb past the goal.
     """
     last = steps[-1]
-    base = model.base if isinstance(model, AdaptiveMap) else model
+    base = model.base if isinstance(model, (AdaptiveMap, ContextMap)) else model
     b = base.bounds
     sign = 1.0 if last.shape.omega_c > 0 else -1.0
     e = last.shape.omega_e
@@ -375,7 +420,8 @@ def _land(steps: list[ShapedStep], goal: Point, model: AdaptiveMap | Displacemen
 
 def follow_plan(plan: ShapedPlan, position: Point, goal: Point,
                 model: AdaptiveMap | DisplacementMap, obstacles: Sequence[Rect] = (),
-                config: PlannerConfig = PlannerConfig(), budget: int | None = None
+                config: PlannerConfig = PlannerConfig(), budget: int | None = None,
+                first_model: AdaptiveMap | DisplacementMap | None = None
                 ) -> ShapedPlan | None:
     """Return the rest of ``plan`` after its first pulse, from the measured ``position``.
 
@@ -385,6 +431,8 @@ def follow_plan(plan: ShapedPlan, position: Point, goal: Point,
     and inside the wall, never above the goal, the last pulse landing within the tolerance;
     the pulse about to be sent last is reshaped to land, as the search does).
 
+    :param first_model: the map of the next pulse, when it differs (the pulse after the one
+        just sent, :meth:`ContextMap.for_context`); the later ones come from ``model``
     :return: the plan to follow, or None when the head left the first pulse's spread or the
         rest breaks a rule (the caller searches again)
     """
@@ -399,6 +447,10 @@ def follow_plan(plan: ShapedPlan, position: Point, goal: Point,
     rows = model.predict_arrays(np.array([s.shape.gamma_max for s in rest]),
                                 np.array([s.shape.omega_c for s in rest]),
                                 np.array([s.shape.omega_e for s in rest]))
+    next_model = first_model or model
+    if first_model is not None:
+        nxt = rest[0].shape
+        rows[0] = first_model.predict_arrays(nxt.gamma_max, nxt.omega_c, nxt.omega_e)[0]
     steps, p, w = [], position, config.wall
     for old, (dx, dy, sx, sy) in zip(rest, rows, strict=True):
         q = (p[0] + float(dx), p[1] + float(dy))
@@ -414,6 +466,6 @@ def follow_plan(plan: ShapedPlan, position: Point, goal: Point,
     if math.dist(p, goal) > max(tol - sigmas * math.hypot(*steps[-1].spread), plan.capture):
         return None
     if len(steps) == 1:
-        steps = _land(steps, goal, model, config, obstacles)
+        steps = _land(steps, goal, next_model, config, obstacles)
     end = steps[-1].end
     return ShapedPlan(tuple(steps), end, math.dist(end, goal), capture=plan.capture)

@@ -7,7 +7,7 @@ import math
 
 from trident_common.pulse import Pulse, validate_pulse
 from trident_gait.displacement import Displacement, DisplacementModel, pulse_key
-from trident_gait.displacement_map import AdaptiveMap, Shape
+from trident_gait.displacement_map import AdaptiveMap, ContextMap, Shape, context_after
 from trident_gait.planner import (
     Plan,
     PlanError,
@@ -20,6 +20,7 @@ from trident_gait.planner import (
 )
 from trident_gait.regimes import GaitSettings, GaitSpec, Regime, active_duration
 from trident_gait.shaped import (
+    Candidates,
     Lattice,
     LatticeSpec,
     ShapedPlan,
@@ -141,11 +142,14 @@ class ShapedSession:
     adapts the map (:meth:`observe`).
     """
 
-    def __init__(self, goal: Point, start: Point, model: AdaptiveMap,
+    def __init__(self, goal: Point, start: Point, model: AdaptiveMap | ContextMap,
                  obstacles: Sequence[Rect] = (), config: PlannerConfig = PlannerConfig(),
                  max_pulses: int | None = None, settings: GaitSettings = GaitSettings(),
-                 spec: LatticeSpec = LatticeSpec()) -> None:
+                 spec: LatticeSpec = LatticeSpec(), last_sign: float | None = None) -> None:
         """Plan once from ``start``.
+
+        :param last_sign: omega_c's sign of the pulse the robot just ran, when it climbs on
+            from one (the first pulse is then predicted as the one after it); None from rest
 
         :raises PlanError: the goal is infeasible, or the tolerance finer than the map lands.
         """
@@ -160,10 +164,11 @@ class ShapedSession:
         self.pulses_sent = 0
         self.regime = Regime.STOP
         self.shapes: dict[int, ShapedStep] = {}  # pulse id -> the step it was planned as
+        self.contexts: dict[int, str | None] = {}  # pulse id -> what it followed
+        self.last_sign = last_sign  # omega_c's sign of the last pulse sent
         self.start = start
-        self.plan = plan_shaped(start, goal, model, self.lattice, self.obstacles, config,
-                                self.max_pulses)
-        self.searches = 1  # full searches; a jump inside its spread keeps the plan
+        self.searches = 0  # full searches; a jump inside its spread keeps the plan
+        self.plan = self._search(start, self.max_pulses)
 
     @property
     def estimated_total(self) -> int:
@@ -193,11 +198,7 @@ class ShapedSession:
                                 f'{dist:.3f} m from the goal')
         try:
             if self.pulses_sent or position != self.start:  # the first plan is from here
-                kept = follow_plan(self.plan, position, self.goal, self.model, self.obstacles,
-                                   self.config, left) if self.plan is not None else None
-                self.searches += kept is None
-                self.plan = kept or plan_shaped(position, self.goal, self.model, self.lattice,
-                                                self.obstacles, self.config, left)
+                self.plan = self._replan(position, left)
         except PlanError as err:
             return self._finish(False, f'{err} ({dist:.3f} m from the goal)')
         step = self.plan.first
@@ -207,12 +208,44 @@ class ShapedSession:
         self.pulses_sent += 1
         pulse = self.pulse(step.shape, pulse_id)
         self.shapes[pulse_id] = step
+        self.contexts[pulse_id] = context_after(self.last_sign, step.shape)
+        self.last_sign = math.copysign(1.0, step.shape.omega_c)
         return Decision(pulse, Regime.CUSTOM, self.plan, step=step)
+
+    def _replan(self, position: Point, left: int) -> ShapedPlan:
+        """Follow the plan from ``position`` when the jump kept to it, else search again.
+
+        The next pulse is predicted as the one after the last sent (a :class:`ContextMap`).
+        """
+        contextual = isinstance(self.model, ContextMap) and self.last_sign is not None
+        nxt = self.plan.steps[1].shape if self.plan is not None and self.plan.pulses > 1 \
+            else None
+        first_model = self.model.for_context(context_after(self.last_sign, nxt)) \
+            if contextual and nxt is not None else None
+        kept = follow_plan(self.plan, position, self.goal, self.model, self.obstacles,
+                           self.config, left, first_model) if self.plan is not None else None
+        return kept if kept is not None else self._search(position, left)
+
+    def _search(self, position: Point, left: int) -> ShapedPlan:
+        """Search a plan from ``position``, its first pulse predicted after the last sent."""
+        contextual = isinstance(self.model, ContextMap) and self.last_sign is not None
+        self.searches += 1
+        first = Candidates.after(self.lattice, self.model, self.last_sign,
+                                 self.config.overshoot_sigmas, self.lattice.spec.merge) \
+            if contextual else None
+        return plan_shaped(position, self.goal, self.model, self.lattice, self.obstacles,
+                           self.config, left, first=first, first_model=(
+                               lambda shape: self.model.for_context(
+                                   context_after(self.last_sign, shape))) if contextual else None)
 
     def observe(self, pulse: Pulse, measured: Displacement) -> None:
         """Adapt the map with a measured jump of one of this session's pulses."""
         step = self.shapes.get(pulse.id)
-        if step is not None and math.isfinite(measured.dx) and math.isfinite(measured.dy):
+        if step is None or not (math.isfinite(measured.dx) and math.isfinite(measured.dy)):
+            return
+        if isinstance(self.model, ContextMap):
+            self.model.update(step.shape, measured, self.contexts.get(pulse.id))
+        else:
             self.model.update(step.shape, measured)
 
     def _finish(self, reached: bool, message: str) -> Decision:
