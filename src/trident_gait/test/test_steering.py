@@ -193,5 +193,5 @@ def test_a_pulse_is_predicted_as_the_one_after_the_last_a_reversal_rising_more()
     # the map of all jumps alone would be off by about 12-15 mm in each context
     for context, errs in errors.items():
         assert errs and np.median(errs) < 0.005, (context, errs)
-    assert model.for_context(AFTER_REVERSAL) is model.after[AFTER_REVERSAL]
+    assert model.for_context(AFTER_REVERSAL).context is model.after[AFTER_REVERSAL]
     assert model.for_context(None) is model.every

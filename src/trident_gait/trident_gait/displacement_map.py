@@ -334,10 +334,10 @@ class ContextMap:
         """Return the jumps learnt."""
         return self.every.jumps
 
-    def for_context(self, context: str | None) -> AdaptiveMap:
+    def for_context(self, context: str | None) -> AdaptiveMap | ContextView:
         """Return the map that predicts a pulse in ``context`` (None: after no pulse)."""
         m = self.after.get(context) if context is not None else None
-        return m if m is not None and m.jumps > 0 else self.every
+        return ContextView(m, self.every) if m is not None and m.jumps > 0 else self.every
 
     def predict_arrays(self, gamma_max: np.ndarray, omega_c: np.ndarray,
                        omega_e: np.ndarray) -> np.ndarray:
@@ -358,3 +358,30 @@ class ContextMap:
         if context is not None:
             self.after[context].update(shape, measured)
         return out
+
+
+class ContextView:
+    """One context's map, its spread kept from the map of all jumps until it has jumps of its own.
+
+    A context learnt from a jump or two is sure of itself too soon; the map of all jumps has
+    seen the spread between the contexts. A context's spread is at least that one's, shrunk as
+    the context's own jumps outnumber the prior (``prior_weight`` / (jumps + prior_weight)).
+    """
+
+    def __init__(self, context: AdaptiveMap, every: AdaptiveMap) -> None:
+        self.context, self.every = context, every
+        self.base = context.base
+
+    def predict_arrays(self, gamma_max: np.ndarray, omega_c: np.ndarray,
+                       omega_e: np.ndarray) -> np.ndarray:
+        """Return (N, 4) rows dx, dy, dx_std, dy_std [m] of the context."""
+        out = self.context.predict_arrays(gamma_max, omega_c, omega_e)
+        k = self.context.prior_weight
+        prior = self.every.predict_arrays(gamma_max, omega_c, omega_e)[:, 2:]
+        out[:, 2:] = np.maximum(np.abs(out[:, 2:]), np.abs(prior) * k / (self.context.jumps + k))
+        return out
+
+    def predict(self, shape: Shape) -> Prediction:
+        """Return the context's prediction of one pulse."""
+        dx, dy, sx, sy = self.predict_arrays(shape.gamma_max, shape.omega_c, shape.omega_e)[0]
+        return Prediction(Displacement(float(dx), float(dy)), Displacement(float(sx), float(sy)))

@@ -377,7 +377,7 @@ def _land(steps: list[ShapedStep], goal: Point, model: AdaptiveMap | Displacemen
     tolerance and still does not climb past the goal.
     """
     last = steps[-1]
-    base = model.base if isinstance(model, (AdaptiveMap, ContextMap)) else model
+    base = getattr(model, 'base', model)  # an adapted map's bounds are its base map's
     b = base.bounds
     sign = 1.0 if last.shape.omega_c > 0 else -1.0
     e = last.shape.omega_e
