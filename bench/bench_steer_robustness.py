@@ -10,6 +10,8 @@ the baseline the others are compared with (time ratio).
     python bench/bench_steer_robustness.py            # all conditions, 10 runs each
     python bench/bench_steer_robustness.py --runs 3 --only quiet hogs
     python bench/bench_steer_robustness.py --quick    # quiet and mocap stall, the demo goal
+    python bench/bench_steer_robustness.py --tolerance 0.015          # the centimetre goal
+    python bench/bench_steer_robustness.py --only mocapstall rtf5 --hogs 2  # and loaded
 
 Oracle (bench/benchcheck.py): every run reached its goal. Times and their ratios are
 informative.
@@ -121,7 +123,8 @@ def hogs(n: int) -> list[subprocess.Popen]:
     return [subprocess.Popen(['yes'], stdout=subprocess.DEVNULL) for _ in range(n)]
 
 
-def run_condition(cond: Condition, runs: int, log_root: pathlib.Path) -> tuple[list[Run], int]:
+def run_condition(cond: Condition, runs: int, log_root: pathlib.Path,
+                  tolerance: float = TOLERANCE) -> tuple[list[Run], int]:
     """Bring the sim up under ``cond``, steer ``runs`` goals; return the runs and the stalls."""
     from trident_bringup.description import Backend, BringupOptions, describe
     from trident_bringup.launcher import Bringup
@@ -163,9 +166,20 @@ def run_condition(cond: Condition, runs: int, log_root: pathlib.Path) -> tuple[l
         for i in range(runs):
             (gx, gy), obstacles = DEMO_GOAL if i % 2 == 0 else SIDE_GOAL
             hx, hy = commander.head(5.0)
-            ok = commander.steer_to(hx + gx, hy + gy, tolerance=TOLERANCE,
+            steps: dict[int, str] = {}  # measured pulse -> its planned and measured step
+
+            def on_feedback(fb: object, steps: dict[int, str] = steps) -> None:
+                if fb.pulses_measured and fb.pulses_measured not in steps:
+                    steps[fb.pulses_measured] = (
+                        f'pulse {fb.pulses_measured} ({fb.last_shape}): measured '
+                        f'({fb.last_dx * 1000:+.1f}, {fb.last_dy * 1000:+.1f}) mm, planned '
+                        f'({fb.planned_dx * 1000:+.1f}, {fb.planned_dy * 1000:+.1f}) mm, '
+                        f'{fb.distance_remaining * 1000:.0f} mm left')
+
+            ok = commander.steer_to(hx + gx, hy + gy, tolerance=tolerance,
                                     obstacles=[(a + hx, b + hy, c + hx, d + hy)
-                                               for a, b, c, d in obstacles])
+                                               for a, b, c, d in obstacles],
+                                    on_feedback=on_feedback)
             res = commander.wait(RUN_TIMEOUT) if ok else None
             if res is None:
                 if ok:
@@ -179,6 +193,9 @@ def run_condition(cond: Condition, runs: int, log_root: pathlib.Path) -> tuple[l
             print(f'  {cond.key} run {i + 1}: {"ok  " if r.reached else "FAIL"} '
                   f'{r.pulses:3d} pulses, error {r.error * 1000:5.1f} mm, {r.elapsed:5.1f} s'
                   + ('' if r.reached else f' - {r.message}'), flush=True)
+            if not r.reached:  # what the loop saw, pulse by pulse
+                for n in sorted(steps):
+                    print(f'      {steps[n]}', flush=True)
     finally:
         if staller is not None:
             staller.stop_event.set()
@@ -219,6 +236,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help='conditions to run: ' + ', '.join(c.key for c in CONDITIONS))
     p.add_argument('--logs', type=pathlib.Path, default=ROOT / 'out' / 'bench_steer',
                    help='where the nodes log')
+    p.add_argument('--tolerance', type=float, default=TOLERANCE,
+                   help=f'goal tolerance [m] (default {TOLERANCE}, as the demo)')
+    p.add_argument('--hogs', type=int, default=0,
+                   help='CPU hogs (yes > /dev/null) added to every condition (default 0)')
     add_quick_flag(p, f'conditions {", ".join(QUICK)}, the demo goal once each')
     ns = p.parse_args(argv)
     if ns.quick:
@@ -228,14 +249,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.error(f'unknown condition(s): {", ".join(sorted(unknown))}')
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random().randrange(101, 200)))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if not (0.0 < ns.tolerance < 1.0) or ns.hogs < 0:
+        p.error(f'--tolerance {ns.tolerance} m must be in (0, 1) and --hogs {ns.hogs} >= 0')
+    print(f'tolerance {ns.tolerance * 1000:.0f} mm, {ns.runs} runs per condition'
+          + (f', {ns.hogs} CPU hogs added to each' if ns.hogs else ''), flush=True)
     rows = []
     oracle = Oracle('bench_steer_robustness')
     for cond in CONDITIONS:
         if ns.only is not None and cond.key not in ns.only:
             continue
+        if ns.hogs:
+            cond = dataclasses.replace(cond, hogs=cond.hogs + ns.hogs,
+                                       label=f'{cond.label}, +{ns.hogs} hogs')
         print(f'== {cond.label}', flush=True)
         t0 = time.monotonic()
-        runs, stalls = run_condition(cond, ns.runs, ns.logs)
+        runs, stalls = run_condition(cond, ns.runs, ns.logs, ns.tolerance)
         rows.append((cond, runs, stalls))
         print(f'   ({time.monotonic() - t0:.0f} s wall, load {os.getloadavg()[0]:.1f})',
               flush=True)

@@ -155,7 +155,11 @@ def test_shaped_session_lands_within_a_centimetre_on_a_robot_weaker_than_the_map
 
 
 def test_a_pulse_is_predicted_as_the_one_after_the_last_a_reversal_rising_more():
-    """A robot whose pulses carry over: a reversal rises 15 mm more, a repeat 12 mm less."""
+    """A robot whose pulses carry over: a reversal rises 20 % more, a repeat 16 % less.
+
+    (As the sim's 90 deg pulses at 1.3 Hz: +11 to +16 mm after a reversal, -10 to -19 mm after a
+    pulse to the same side.)
+    """
     from trident_gait.displacement_map import (
         AFTER_REVERSAL,
         AFTER_SAME,
@@ -182,16 +186,16 @@ def test_a_pulse_is_predicted_as_the_one_after_the_last_a_reversal_rising_more()
             shape = decision.step.shape
             context = context_after(last, shape)
             d = base.predict(shape).mean
-            rise = {AFTER_SAME: -0.012, AFTER_REVERSAL: 0.015}.get(context, 0.0)
-            step = Displacement(d.dx, d.dy + rise)
+            gain = {AFTER_SAME: 0.84, AFTER_REVERSAL: 1.2}.get(context, 1.0)
+            step = Displacement(d.dx, d.dy * gain)
             if goal_no >= 3 and context is not None:  # the contexts have been seen by now
                 errors[context].append(abs(decision.step.step[1] - step.dy))
             session.observe(decision.pulse, step)
             pos, last = (pos[0] + step.dx, pos[1] + step.dy), math.copysign(1.0, shape.omega_c)
         assert decision.reached, f'goal {goal_no}: {decision.message}'
         assert math.dist(pos, goal) <= 0.015
-    # the map of all jumps alone would be off by about 12-15 mm in each context
+    # the map of all jumps alone would be off by a fifth of the rise in each context
     for context, errs in errors.items():
-        assert errs and np.median(errs) < 0.005, (context, errs)
+        assert errs and np.median(errs) < 0.004, (context, errs)
     assert model.for_context(AFTER_REVERSAL).context is model.after[AFTER_REVERSAL]
     assert model.for_context(None) is model.every

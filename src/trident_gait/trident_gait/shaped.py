@@ -285,7 +285,8 @@ def plan_shaped(start: Point, goal: Point, model: AdaptiveMap | DisplacementMap,
         for lo, hi in layer.boxes:
             ok &= ~_segment_hits(p, q, lo[None], hi[None])
         err = np.hypot(q[..., 0] - g[0], q[..., 1] - g[1])
-        land = ok & (err <= np.maximum(layer.land_radius[None, :], capture))
+        land = ok & layer.can_land[None, :] & (err <= np.maximum(layer.land_radius[None, :],
+                                                                  capture))
         if land.any():
             score = np.where(land, err / np.maximum(layer.land_radius[None, :], 1e-9), np.inf)
             i, j = np.unravel_index(int(np.argmin(score)), score.shape)
@@ -339,6 +340,7 @@ class _Layer:
 
     boxes: list[tuple[np.ndarray, np.ndarray]]
     land_radius: np.ndarray  # (m,) [m]
+    can_land: np.ndarray  # (m,) bool: its spread fits inside the tolerance
 
     def __init__(self, cand: Candidates, config: PlannerConfig, obstacles: Sequence[Rect]
                  ) -> None:
@@ -347,6 +349,10 @@ class _Layer:
                        np.stack([ob.x_max + grow, ob.y_max + grow], axis=1))
                       for ob in obstacles]
         self.land_radius = np.maximum(config.tolerance - cand.reach, 0.0)
+        # a pulse whose own spread is wider than the tolerance may not be the last, however
+        # near the goal it ends: it would land off as often as not, above the goal for all it
+        # knows, and the robot cannot come down
+        self.can_land = cand.reach <= config.tolerance
 
 
 def _reconstruct(layers: list[tuple[np.ndarray, np.ndarray]], first: Candidates,
@@ -463,7 +469,8 @@ def follow_plan(plan: ShapedPlan, position: Point, goal: Point,
         p = q
     # the search's landing rule: inside the tolerance with its spread, or near enough that
     # reshaping the last pulse (when it is the one sent) lands it
-    if math.dist(p, goal) > max(tol - sigmas * math.hypot(*steps[-1].spread), plan.capture):
+    reach = sigmas * math.hypot(*steps[-1].spread)
+    if reach > tol or math.dist(p, goal) > max(tol - reach, plan.capture):
         return None
     if len(steps) == 1:
         steps = _land(steps, goal, next_model, config, obstacles)
