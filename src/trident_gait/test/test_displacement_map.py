@@ -141,3 +141,27 @@ def test_adaptation_follows_the_robot_where_it_pulses_and_elsewhere_less():
     assert mirror.dx == pytest.approx(-truth.dx, abs=1e-3)
     with pytest.raises(ValueError, match='not finite'):
         model.update(here, Displacement(math.nan, 0.0))
+
+
+def test_a_context_is_as_unsure_as_all_jumps_where_none_of_its_own_went():
+    from trident_gait.displacement_map import AFTER_REVERSAL, AFTER_SAME, ContextMap
+
+    base = linear_map(spread=0.001)
+    model = ContextMap(base, prior_weight=3.0, memory=20)
+    here = Shape(60 * DEG, 1500 * DEG, 900 * DEG)
+    far = Shape(90 * DEG, 500 * DEG, 600 * DEG)
+    rng = np.random.default_rng(2)
+    mean = base.predict(here).mean
+    for i in range(30):  # the same side scatters little, a reversal 8 mm: all jumps see both
+        context = AFTER_SAME if i % 2 else AFTER_REVERSAL
+        scatter = 0.0005 if context == AFTER_SAME else 0.008
+        model.update(here, Displacement(mean.dx + rng.normal(0, scatter),
+                                        mean.dy + rng.normal(0, scatter)), context)
+    same = model.for_context(AFTER_SAME)
+    assert same.context.local_jumps(here.gamma_max, here.omega_c, here.omega_e)[0] > 5
+    assert same.context.local_jumps(far.gamma_max, far.omega_c, far.omega_e)[0] == 0.0
+    every = model.every.predict(far).spread
+    # where its own jumps went, the context's own spread; where none did, all jumps'
+    assert same.predict(here).spread.dy < 0.5 * model.every.predict(here).spread.dy
+    assert same.predict(far).spread.dy == pytest.approx(every.dy)
+    assert same.predict(far).spread.dx == pytest.approx(every.dx)

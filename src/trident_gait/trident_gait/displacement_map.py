@@ -206,6 +206,7 @@ class AdaptiveMap:
         self.rel_var = 0.0
         self.jumps = 0
         self._corr: tuple[int, DisplacementMap] | None = None  # (jumps, correction map)
+        self._counts: tuple[int, RegularGridInterpolator] | None = None  # (jumps, of count)
 
     def _corners(self, shape: Shape) -> list[tuple[tuple[int, int, int], float]]:
         """Return the grid corners around ``shape`` and their linear interpolation weights."""
@@ -240,6 +241,21 @@ class AdaptiveMap:
         prior = (self.gain - 1.0) * np.stack([self.base.dx, self.base.dy], axis=-1)
         res = (n * self.res + k * prior) / (n + k)
         return res, self.var
+
+    def local_jumps(self, gamma_max: np.ndarray, omega_c: np.ndarray, omega_e: np.ndarray
+                    ) -> np.ndarray:
+        """Return (N,) the jumps learnt around each shape (its corners' counts, interpolated)."""
+        keep = self.base._keep
+        g, w, e = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, float))
+                                        for v in (gamma_max, omega_c, omega_e)))
+        if not keep:
+            return np.full(g.size, float(self.count.sum()))
+        if self._counts is None or self._counts[0] != self.jumps:
+            grid = tuple(getattr(self.base, AXES[i]) for i in keep)
+            values = self.count.reshape([self.count.shape[i] for i in keep])
+            self._counts = (self.jumps, RegularGridInterpolator(grid, values))
+        clamped = self.base.clamp(g, w, e)
+        return self._counts[1](np.stack([clamped[i].ravel() for i in keep], axis=-1))
 
     def _correction_map(self) -> DisplacementMap:
         """Return the correction as a map, built once per learnt jump (planning asks often)."""
@@ -363,9 +379,12 @@ class ContextMap:
 class ContextView:
     """One context's map, its spread kept from the map of all jumps until it has jumps of its own.
 
-    A context learnt from a jump or two is sure of itself too soon; the map of all jumps has
-    seen the spread between the contexts. A context's spread is at least that one's, shrunk as
-    the context's own jumps outnumber the prior (``prior_weight`` / (jumps + prior_weight)).
+    A context learnt from a jump or two is sure of itself too soon, and so is a region of it no
+    jump of the context went near (its correction there is the context's gain alone: a 90 deg,
+    250 deg/s pulse after two to the same side rose 15 mm more than that said). The map of all
+    jumps has seen the spread between the contexts. A context's spread is at least that one's,
+    shrunk as the context's own jumps around the shape outnumber the prior
+    (``prior_weight`` / (local jumps + ``prior_weight``)).
     """
 
     def __init__(self, context: AdaptiveMap, every: AdaptiveMap) -> None:
@@ -378,7 +397,8 @@ class ContextView:
         out = self.context.predict_arrays(gamma_max, omega_c, omega_e)
         k = self.context.prior_weight
         prior = self.every.predict_arrays(gamma_max, omega_c, omega_e)[:, 2:]
-        out[:, 2:] = np.maximum(np.abs(out[:, 2:]), np.abs(prior) * k / (self.context.jumps + k))
+        near = self.context.local_jumps(gamma_max, omega_c, omega_e)[:, None]
+        out[:, 2:] = np.maximum(np.abs(out[:, 2:]), np.abs(prior) * k / (near + k))
         return out
 
     def predict(self, shape: Shape) -> Prediction:
