@@ -18,7 +18,10 @@ planning time measured here) and final error. The shaped planner must be within 
 lower bound in pulses on every goal it reaches.
 
     python bench/bench_steer_plan.py            # full truth grid (about 2 min the first time)
-    python bench/bench_steer_plan.py --quick    # coarse truth grid, < 1 min; exit 1 if 1.2x fails
+    python bench/bench_steer_plan.py --quick    # coarse truth grid, < 1 min
+
+Oracle (bench/benchcheck.py): the shaped planner reaches every goal, in no more than 1.2x the
+lower bound's pulses. Times are informative.
 
 The truth grid is cached (``--cache``, default ``~/.cache/trident/bench_steer_plan``).
 """
@@ -47,6 +50,9 @@ from trident_gait.planner import PlanError, PlannerConfig, Rect
 from trident_gait.regimes import GaitSettings, active_duration, make_gait, pulse_duration
 from trident_gait.shaped import Lattice, LatticeSpec, plan_shaped
 from trident_gait.steering import STEER_REGIMES, Gaits, ShapedSession, SteerSession
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from benchcheck import Oracle, add_quick_flag  # noqa: E402
 
 DEG = math.pi / 180.0
 SLIP = 0.005  # [m], sim_node's default slip per landing
@@ -221,14 +227,14 @@ def cell(o: Outcome) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Run the comparison; exit 1 when the shaped planner misses 1.2x of the bound."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--quick', action='store_true',
-                        help='coarse truth grid and bound (< 1 min)')
+    add_quick_flag(parser, 'coarse truth grid and bound')
     parser.add_argument('--budget', type=int, default=60, help='pulse budget per goal')
     parser.add_argument('--cache', type=pathlib.Path,
                         default=pathlib.Path(os.environ.get('XDG_CACHE_HOME',
                                                             pathlib.Path.home() / '.cache'))
                         / 'trident' / 'bench_steer_plan')
     args = parser.parse_args(argv)
+    oracle = Oracle('bench_steer_plan')  # the machine line first
     started = time.perf_counter()
     truth = truth_grid(args.quick, args.cache)
     base = load_map(default_map_path())
@@ -236,7 +242,7 @@ def main(argv: list[str] | None = None) -> int:
           f'{"lower bound":^24} | ratio')
     print(f'{"":<15} {"[m]":>5} | {"pulses time error":^24} | {"pulses time error":^24} | '
           f'{"pulses time error":^24} |')
-    failures = []
+    checks = []
     for sc in scenarios(truth):
         regimes = run_regimes(sc, truth, args.budget)
         shaped = run_shaped(sc, truth, base, args.budget)
@@ -250,18 +256,15 @@ def main(argv: list[str] | None = None) -> int:
         for name, o in (('three regimes', regimes), ('shaped', shaped), ('bound', bound)):
             if o.note:
                 print(f'    {name}: {o.note}')
-        if not shaped.reached:
-            failures.append(f'{sc.name}: shaped planner did not reach the goal ({shaped.note})')
-        elif bound.reached and shaped.pulses > RATIO * bound.pulses:
-            failures.append(f'{sc.name}: shaped {shaped.pulses} pulses > {RATIO}x the lower '
-                            f'bound {bound.pulses}')
+        checks.append((sc.name, shaped, bound))
     print(f'({time.perf_counter() - started:.0f} s; time = pulses at {SETTINGS.pulse_rate} Hz '
           "+ planning; the bound's time is its pulses only)")
-    if failures:
-        print(f'FAILED: {failures[0]}' + (f' (and {len(failures) - 1} more)'
-                                          if len(failures) > 1 else ''))
-        return 1
-    print(f'OK: the shaped planner is within {RATIO}x of the lower bound on every goal')
+    for name, shaped, bound in checks:
+        oracle.check(f'{name}: the shaped planner reaches the goal', shaped.reached, shaped.note)
+        if shaped.reached and bound.reached:
+            oracle.within(f'{name}: shaped pulses within {RATIO}x of the lower bound',
+                          shaped.pulses, RATIO * bound.pulses, 'pulses')
+    oracle.finish()
     return 0
 
 
