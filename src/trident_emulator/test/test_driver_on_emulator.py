@@ -455,7 +455,8 @@ def test_a_starved_executor_does_not_let_the_firmware_watchdog_trip(rig, rclpy_c
 
         assert rig.wait(lambda: stamp(rig.motor[-1]) > end + 0.3, 10.0)
         assert len(rig.motor) - n > 200  # the starvation's samples and those after it
-        assert all(m.enabled for m in rig.motor[n:])  # the firmware kept the motors on
+        bad = [m for m in rig.motor[n:] if not m.enabled]
+        assert not bad, (bad[0], rig.logs())  # the firmware kept the motors on
         values = rig.wait_diag(lambda v: v['link_state'] == 'up')
         assert float(values['heartbeat_max_gap']) < 0.25
     finally:
