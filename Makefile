@@ -10,13 +10,15 @@ demo: setup
 	@$(ENV) && ros2 run trident_bringup demo $(ARGS)
 
 # One pytest-xdist worker per core, at most four; a free worker takes the next test (worksteal),
-# so one slow test does not leave a core idle behind it.
+# so one slow test does not leave a core idle behind it. The tests that assert on timing on
+# purpose (@pytest.mark.timing) run after them in one process, with no other worker beside them.
 PARALLEL := -n auto --maxprocesses 4 --dist worksteal --durations 10
 # The firmware core for the board's Cortex-M4F (size report) and its unit tests on QEMU.
 FIRMWARE_ARM := $(MAKE) -s -C firmware/trident_teensy BUILD=build/cross
 test: setup
 	@$(FIRMWARE_ARM) cross qemu-test qemu-bench
-	@$(ENV) && ruff check . && python -m pytest $(PARALLEL) $(ARGS)
+	@$(ENV) && ruff check . && python -m pytest $(PARALLEL) -m 'not timing' $(ARGS) && \
+	  python -m pytest -n 0 -m timing $(ARGS)
 
 # The edit-test loop: pure-core tests only (no DDS, no pty, no processes), under 30 s.
 test-fast: setup

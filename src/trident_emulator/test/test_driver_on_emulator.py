@@ -437,6 +437,9 @@ def test_joint_states_are_stamped_by_the_firmware_clock_through_bursty_delivery(
     assert float(values['clock_jitter']) > 1e-3  # arrivals off by milliseconds
 
 
+# timing: the heartbeat thread must beat within the firmware's watchdog while the test starves
+# the executor for 1 s; with another test's nodes beside it on 2 cores it once came too late
+@pytest.mark.timing
 def test_a_starved_executor_does_not_let_the_firmware_watchdog_trip(rig, rclpy_context):
     """Defect 8: the heartbeat must not depend on the executor (its timer is one sender)."""
     rig.start_emulator()
